@@ -52,7 +52,7 @@ def write_files(folder: Path, rows: int) -> tuple[Path, Path]:
     import pyarrow as pa
     import pyarrow.csv as pcsv
 
-    from inclino.recording import RecordingWriter
+    from inclino.io.recording import RecordingWriter
 
     folder.mkdir(parents=True, exist_ok=True)
     csv, parquet = folder / f"turntable-{rows}.csv", folder / f"turntable-{rows}.parquet"

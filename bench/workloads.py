@@ -17,7 +17,7 @@ import inclino
 from inclino import GaussianAccelError, propagate, tilt
 from inclino._parallel import available_cores, for_each_span
 
-prop = sys.modules["inclino.propagation"]
+prop = sys.modules["inclino.design.propagation"]
 PAPER = GaussianAccelError.paper()
 Record = dict[str, Any]
 
@@ -363,7 +363,7 @@ def write_recording_file(path: Path, n: int) -> None:
     """Write ``n`` samples in the recording format: Parquet through inclino's writer; CSV
     as the writer's metadata and header followed by rows written by pyarrow's CSV writer
     (inclino's own CSV writer formats rows in Python, far too slow for a benchmark file)."""
-    from inclino.recording import RecordingWriter
+    from inclino.io.recording import RecordingWriter
 
     chunk = 1 << 20
     if path.suffix == ".parquet":
@@ -385,7 +385,7 @@ def write_recording_file(path: Path, n: int) -> None:
 
 def child_recording(kind: str, path: str) -> dict[str, Any]:
     from inclino.experiment.analysis import analyze_recording
-    from inclino.recording import iter_recording
+    from inclino.io.recording import iter_recording
 
     t0 = time.perf_counter()
     if kind == "read":
@@ -453,7 +453,7 @@ def run_recording(ctx: Context) -> Iterator[Record]:
 def write_static_file(path: Path, n: int) -> None:
     """``n`` samples of a static logger at 100 Hz (t, ax, ay, az in g, ADXL345-like noise
     of 2.6 mg at pitch 20, roll -30 deg), Parquet through inclino's writer."""
-    from inclino.recording import RecordingWriter
+    from inclino.io.recording import RecordingWriter
 
     rng = np.random.default_rng(11)
     g = inclino.gravity_body(np.deg2rad(20.0), np.deg2rad(-30.0))
@@ -467,7 +467,7 @@ def write_static_file(path: Path, n: int) -> None:
 
 def child_angles(kind: str, path: str, out: str) -> dict[str, Any]:
     from inclino.cli.main import main
-    from inclino.recording import iter_recording
+    from inclino.io.recording import iter_recording
 
     t0 = time.perf_counter()
     if kind == "read":

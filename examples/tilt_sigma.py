@@ -113,9 +113,9 @@ def main() -> None:
 def allan_minimum() -> None:
     """White noise, flicker and random walk (ND 100 ug/rtHz, B 10 ug, K 5 ug/rts) at 10 Hz
     for 8 h: the predicted sigma and the observed scatter against the averaging time."""
-    from inclino.allan import simulate_noise
     from inclino.angles import tilt_recording
-    from inclino.characterize import AllanModel, averaging_curve
+    from inclino.noise.allan import simulate_noise
+    from inclino.noise.characterize import AllanModel, averaging_curve
     from inclino.sensor import SensorModel
 
     rate, nd, b, k = 10.0, 100e-6, 10e-6, 5e-6

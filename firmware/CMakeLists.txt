@@ -52,7 +52,7 @@ if(MATH_LIBRARY)
   target_link_libraries(inclino PUBLIC ${MATH_LIBRARY})
 endif()
 
-# The shared library the Python side loads through ctypes (inclino.chain).
+# The shared library the Python side loads through ctypes (inclino.firmware.chain).
 add_library(inclino_shared SHARED ${INCLINO_SOURCES})
 set_target_properties(inclino_shared PROPERTIES OUTPUT_NAME inclino C_VISIBILITY_PRESET default)
 target_include_directories(inclino_shared PUBLIC include)

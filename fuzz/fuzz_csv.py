@@ -1,5 +1,5 @@
 """Coverage-guided fuzz target (atheris) for the recording reader's CSV path,
-:mod:`inclino.recording`.
+:mod:`inclino.io.recording`.
 
 Run: ``make fuzz``, or ``python fuzz/fuzz_csv.py [CORPUS_DIR] [libFuzzer flags]``.
 
@@ -40,12 +40,12 @@ if atheris is not None:
     import scipy.optimize  # noqa: F401
     import scipy.stats  # noqa: F401
 
-    with atheris.instrument_imports(include=["inclino.recording"]):
+    with atheris.instrument_imports(include=["inclino.io.recording"]):
         from inclino.errors import InputError
-        from inclino.recording import EXPERIMENT_COLUMNS, Recording, iter_recording
+        from inclino.io.recording import EXPERIMENT_COLUMNS, Recording, iter_recording
 else:
     from inclino.errors import InputError
-    from inclino.recording import EXPERIMENT_COLUMNS, Recording, iter_recording
+    from inclino.io.recording import EXPERIMENT_COLUMNS, Recording, iter_recording
 
 _DIR = Path(os.environ.get("INCLINO_FUZZ_TMP") or tempfile.mkdtemp(prefix="inclino-fuzz-"))
 _PATH = _DIR / "input.csv"

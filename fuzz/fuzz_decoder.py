@@ -1,4 +1,4 @@
-"""Coverage-guided fuzz target (atheris) for the output-frame decoder, :mod:`inclino.frame`.
+"""Coverage-guided fuzz target (atheris) for the output-frame decoder, :mod:`inclino.firmware.frame`.
 
 Run: ``make fuzz`` (every target for FUZZ_SECONDS), or
 ``python fuzz/fuzz_decoder.py [libFuzzer flags, e.g. -runs=5000 -max_total_time=60]``.
@@ -38,10 +38,10 @@ if atheris is not None:
     import scipy.optimize  # noqa: F401
     import scipy.stats  # noqa: F401
 
-    with atheris.instrument_imports(include=["inclino.frame"]):
-        from inclino.frame import Frame, FrameDecoder, encode_ascii, encode_frame
+    with atheris.instrument_imports(include=["inclino.firmware.frame"]):
+        from inclino.firmware.frame import Frame, FrameDecoder, encode_ascii, encode_frame
 else:
-    from inclino.frame import Frame, FrameDecoder, encode_ascii, encode_frame
+    from inclino.firmware.frame import Frame, FrameDecoder, encode_ascii, encode_frame
 
 
 def _decode(pieces: list[bytes]) -> tuple[list[Frame], object]:

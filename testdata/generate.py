@@ -6,7 +6,7 @@ committed files equal a fresh run). Every input is a float32 value written so th
 ``strtof`` and numpy read it back exactly; every expected angle and sigma is the float64
 nearest to the exact value for those float32 inputs, evaluated in mpmath at 256 bits and
 rounded once (so the files are the same bytes on every machine, whatever SIMD code paths
-numpy takes there). inclino.tilt / inclino.chain.reference_blocks give the flags and the
+numpy takes there). inclino.tilt / inclino.firmware.chain.reference_blocks give the flags and the
 NaN cases, and each reference value is checked against them (within 1e-9).
 Inputs are built without numpy's transcendental kernels too (mpmath sines, ``math.fsum``
 norms), so the float32 inputs do not depend on the CPU either.
@@ -39,9 +39,9 @@ from mpmath import libmp
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "src"))
 
-from inclino.chain import FirmwareConfig, reference_blocks  # noqa: E402
-from inclino.firmware_export import FirmwareCalibration, firmware_calibration  # noqa: E402
-from inclino.frame import Frame, encode_ascii, encode_frame  # noqa: E402
+from inclino.firmware.chain import FirmwareConfig, reference_blocks  # noqa: E402
+from inclino.firmware.frame import Frame, encode_ascii, encode_frame  # noqa: E402
+from inclino.firmware.header import FirmwareCalibration, firmware_calibration  # noqa: E402
 from inclino.tilt import tilt  # noqa: E402
 
 TOL_DEG = 1e-5

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from inclino.allan import (
+from inclino.noise.allan import (
     ONE_SIGMA,
     averaging_factors,
     chi2_interval,

@@ -17,15 +17,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inclino.allan import simulate_noise
 from inclino.angles import TILT_COLUMNS, WindowNoise, resolve_sensor, tilt_recording
 from inclino.calibration import CalibrationResult
 from inclino.calibration.uncertainty import residual_error_model
-from inclino.characterize import AllanModel, averaging_curve
 from inclino.cli.main import main
+from inclino.design.propagation import propagate
 from inclino.errors import InputError
-from inclino.propagation import propagate
-from inclino.recording import Recording, iter_recording, read_recording, sample_rate_hz
+from inclino.io.recording import Recording, iter_recording, read_recording, sample_rate_hz
+from inclino.noise.allan import simulate_noise
+from inclino.noise.characterize import AllanModel, averaging_curve
 from inclino.sensor import SensorModel
 from inclino.tilt import gravity_body
 
@@ -121,7 +121,7 @@ def test_windows_are_the_same_whatever_the_chunks(tmp_path: Path) -> None:
     whole = tilt_recording(a, t=t, temperature_c=temp, average_s=0.7, sensor=adxl345_noise())
     path = tmp_path / "r.csv"
     rec = Recording(accel=a, unit="g", row=np.arange(n), t=t, temperature_c=temp)
-    from inclino.recording import write_recording
+    from inclino.io.recording import write_recording
 
     write_recording(path, rec)
     chunks = list(iter_recording(path, chunk_rows=97))

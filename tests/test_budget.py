@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inclino.budget import Envelope, error_budget, k_sigma, plot_budget
-from inclino.propagation import propagate
+from inclino.design.budget import Envelope, error_budget, k_sigma, plot_budget
+from inclino.design.propagation import propagate
 from inclino.sensor import SensorModel
 from inclino.tilt import gravity_body, tilt, wrap_angle
 

@@ -22,7 +22,7 @@ from inclino.calibration.six_position import (
     six_position_parameters,
 )
 from inclino.errors import InputError
-from inclino.recording import read_recording
+from inclino.io.recording import read_recording
 
 RATE_HZ = 102.4
 #: imucal 2.6.0 (FerrarisCalibration(grav=9.81).compute on this session, with the section

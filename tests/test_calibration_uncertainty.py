@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from inclino.accel_error import AccelErrorSource
 from inclino.calibration import CalibrationResult, calibrate_multi_position, residual_error_model
 from inclino.calibration.simulate import random_orientations
 from inclino.calibration.static import StaticIntervals
 from inclino.calibration.turntable import reference_accel
-from inclino.propagation import propagate
+from inclino.design.propagation import propagate
+from inclino.sensor.error_source import AccelErrorSource
 from inclino.tilt import tilt, wrap_angle
 
 U_TRUE = np.array([[1.02, 0.004, -0.006], [0.0, 0.985, 0.003], [0.0, 0.0, 1.01]])

@@ -11,7 +11,8 @@ from typing import Any
 
 import pytest
 
-from inclino.catalog import (
+from inclino.errors import InputError
+from inclino.sensor.catalog import (
     BUDGET_FIGURES,
     FIGURE_KEYS,
     FIGURE_KINDS,
@@ -21,7 +22,6 @@ from inclino.catalog import (
     load_catalog,
     parse_catalog,
 )
-from inclino.errors import InputError
 
 REQUIRED_PARTS = (
     "ADXL325",
@@ -462,8 +462,8 @@ def test_sca3300_nonlinearity_is_absolute_per_range(catalog):
 
 
 def test_nonlinearity_mg_without_a_span_holds_over_the_full_scale():
-    from inclino.catalog import Datasheet
     from inclino.sensor import sensor_from_part
+    from inclino.sensor.catalog import Datasheet
 
     figures = {
         "range_g": Figure(value=(2.0, 4.0), kind="typ", source="t", unit="g"),

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from inclino.catalog import load_catalog
 from inclino.cli.main import main
+from inclino.sensor.catalog import load_catalog
 
 
 def _run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:

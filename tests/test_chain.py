@@ -6,14 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from inclino.chain import (
+from inclino.firmware.chain import (
     BlockMeanError,
     FirmwareCore,
     simulate_chain,
 )
-from inclino.firmware_export import FirmwareCalibration
+from inclino.firmware.frame import decode_stream
+from inclino.firmware.header import FirmwareCalibration
 from inclino.flags import TiltFlag
-from inclino.frame import decode_stream
 from inclino.sensor import AdcChain, SensorModel
 
 PITCH_DEG = np.array([0.0, 30.0, 60.0, 80.0, -45.0])

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inclino.allan import overlapping_adev, simulate_noise
-from inclino.characterize import (
+from inclino.noise.allan import overlapping_adev, simulate_noise
+from inclino.noise.characterize import (
     BIAS_INSTABILITY_FACTOR,
     AllanModel,
     averaging_curve,
@@ -256,7 +256,7 @@ def test_sensor_model_from_characterization(tmp_path: Path) -> None:
 
 
 def test_json_round_trip() -> None:
-    from inclino.characterize import Characterization
+    from inclino.noise.characterize import Characterization
 
     c = characterize(
         _static(2**12, seed=1), RATE_HZ, temperature_c=np.linspace(10, 20, 2**12), source="sim"

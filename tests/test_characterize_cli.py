@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inclino.allan import simulate_noise
-from inclino.characterize import characterize
 from inclino.cli.main import main
+from inclino.noise.allan import simulate_noise
+from inclino.noise.characterize import characterize
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "imucal-ferraris"
 STATIC = "x_p,x_a,y_p,y_a,z_p,z_a"
@@ -355,7 +355,7 @@ def test_a_moving_recording_is_refused(
 
 
 def test_still_then_turning_keeps_only_the_still_start(tmp_path: Path) -> None:
-    from inclino.characterize import find_static_segments
+    from inclino.noise.characterize import find_static_segments
 
     csv = _turning(tmp_path, 5.0, still_s=20.0)
     data = np.loadtxt(csv, delimiter=",", comments="#", skiprows=2)

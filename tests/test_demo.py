@@ -101,7 +101,7 @@ def test_demo_reproduces_the_papers_numbers(demo: dict[str, Any]) -> None:
 def test_report_from_sensor_parameters_and_a_recording(tmp_path: Path) -> None:
     import numpy as np
 
-    from inclino.recording import RecordingWriter
+    from inclino.io.recording import RecordingWriter
 
     rec = tmp_path / "rec.csv"
     pitch_deg = np.repeat([0.0, 30.0], 200)
@@ -216,7 +216,7 @@ def test_report_compensates_a_recording_with_a_calibration(
 def test_report_characterises_a_static_recording(tmp_path: Path) -> None:
     import numpy as np
 
-    from inclino.recording import RecordingWriter
+    from inclino.io.recording import RecordingWriter
 
     rate_hz, n, sigma_g = 100.0, 2**14, 1e-3
     rng = np.random.default_rng(7)

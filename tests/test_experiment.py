@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from inclino.accel_error import GaussianAccelError
 from inclino.errors import InputError
 from inclino.experiment import (
     Turntable,
@@ -22,7 +21,8 @@ from inclino.experiment import (
     simulate_recording,
 )
 from inclino.experiment.figures import experiment_figures, write_experiment_figures
-from inclino.recording import EXPERIMENT_COLUMNS, iter_recording, read_recording
+from inclino.io.recording import EXPERIMENT_COLUMNS, iter_recording, read_recording
+from inclino.sensor.error_source import GaussianAccelError
 from inclino.tilt import gravity_body
 
 # --------------------------------------------------------------------------- protocols
@@ -278,7 +278,7 @@ def test_interleaved_positions_match_a_direct_computation(tmp_path: Path) -> Non
     a = gravity_body(np.deg2rad(ref_p[pos]), np.deg2rad(ref_r[pos]))
     a = a + 0.01 + rng.normal(0, 0.003, a.shape)
     p = tmp_path / "mixed.csv"
-    from inclino.recording import RecordingWriter
+    from inclino.io.recording import RecordingWriter
 
     with RecordingWriter(
         p, columns=("position", "ref_pitch_deg", "ref_roll_deg", "ax", "ay", "az")

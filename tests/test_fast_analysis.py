@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from inclino.experiment.analysis import position_stats
-from inclino.recording import Recording
+from inclino.io.recording import Recording
 from inclino.tilt import gravity_body, tilt, wrap_angle
 
 

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-import inclino.recording as recording
+import inclino.io.recording as recording
 from inclino.errors import InputError
 
 CELLS = [

@@ -17,7 +17,7 @@ from scipy import stats as sps
 
 from inclino import GaussianAccelError, propagate
 
-prop = sys.modules["inclino.propagation"]
+prop = sys.modules["inclino.design.propagation"]
 DEG = np.deg2rad
 PAPER = GaussianAccelError.paper()
 CORRELATED = GaussianAccelError(

@@ -15,7 +15,7 @@ import pytest
 
 from inclino import GaussianAccelError, propagate
 
-prop = sys.modules["inclino.propagation"]
+prop = sys.modules["inclino.design.propagation"]
 NAMES = ("pitch_mean", "pitch_std", "roll_mean", "roll_std", "pitch_roll_cov")
 DEG = np.deg2rad
 

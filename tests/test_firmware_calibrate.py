@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inclino.chain import FirmwareCore
 from inclino.cli.main import main
+from inclino.firmware.chain import FirmwareCore
 from inclino.units import G_N_MPS2
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "imucal-ferraris"

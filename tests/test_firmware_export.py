@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from inclino.cli.main import main
 from inclino.errors import InputError
-from inclino.firmware_export import (
+from inclino.firmware.header import (
     BLOB_SIZE,
     FirmwareCalibration,
     firmware_calibration,

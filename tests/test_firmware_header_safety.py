@@ -13,7 +13,7 @@ import pytest
 
 from inclino.cli.main import main
 from inclino.errors import InputError
-from inclino.firmware_export import MAX_COMMENT, c_identifier, load_firmware_calibration
+from inclino.firmware.header import MAX_COMMENT, c_identifier, load_firmware_calibration
 
 FIRMWARE_INCLUDE = Path(__file__).resolve().parents[1] / "firmware" / "include"
 M = [[1.003, 0.002, -0.001], [-0.0015, 0.997, 0.0025], [0.001, -0.002, 1.001]]

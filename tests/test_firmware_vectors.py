@@ -12,13 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inclino.chain import (
+from inclino.firmware.chain import (
     FirmwareConfig,
     FirmwareCore,
     reference_blocks,
 )
-from inclino.firmware_export import FirmwareCalibration, load_firmware_calibration
-from inclino.frame import Frame, decode_stream, encode_ascii, encode_frame
+from inclino.firmware.frame import Frame, decode_stream, encode_ascii, encode_frame
+from inclino.firmware.header import FirmwareCalibration, load_firmware_calibration
 
 TESTDATA = Path(__file__).resolve().parents[1] / "testdata"
 

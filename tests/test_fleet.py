@@ -37,7 +37,7 @@ from inclino.fleet import (
 )
 from inclino.fleet.run import file_start_task, plan_chunks, process_chunk
 from inclino.fleet.windows import concat_sums, merge_cut_windows, window_tilt
-from inclino.recording import read_recording
+from inclino.io.recording import read_recording
 from inclino.sensor import SensorModel
 from inclino.tilt import gravity_body
 

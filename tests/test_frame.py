@@ -10,8 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from inclino.flags import TiltFlag
-from inclino.frame import (
+from inclino.firmware.frame import (
     FRAME_SIZE,
     Frame,
     FrameDecoder,
@@ -20,6 +19,7 @@ from inclino.frame import (
     encode_ascii,
     encode_frame,
 )
+from inclino.flags import TiltFlag
 
 
 def _frame(seq: int = 0, **kw: float) -> Frame:

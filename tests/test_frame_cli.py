@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from inclino.cli.main import main
-from inclino.frame import Frame, encode_ascii, encode_frame
+from inclino.firmware.frame import Frame, encode_ascii, encode_frame
 
 
 def _stream() -> bytes:

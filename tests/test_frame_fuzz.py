@@ -12,7 +12,14 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from inclino.frame import FRAME_SIZE, Frame, FrameDecoder, decode_stream, encode_ascii, encode_frame
+from inclino.firmware.frame import (
+    FRAME_SIZE,
+    Frame,
+    FrameDecoder,
+    decode_stream,
+    encode_ascii,
+    encode_frame,
+)
 
 
 def _frames(n: int, rng: np.random.Generator) -> list[Frame]:

@@ -1,5 +1,5 @@
 """Outputs are atomic (an interrupted run never leaves a half-written file), existing files
-are replaced only with --force, and inputs are never written over (src/inclino/atomic.py)."""
+are replaced only with --force, and inputs are never written over (src/inclino/io/atomic.py)."""
 
 from __future__ import annotations
 
@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inclino.atomic import atomic_output, atomic_path, check_output, write_text_atomic
 from inclino.calibration import CalibrationResult
 from inclino.cli.main import main
 from inclino.errors import InputError
+from inclino.io.atomic import atomic_output, atomic_path, check_output, write_text_atomic
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from corpus.generate import baseline_turntable_csv  # noqa: E402
@@ -90,7 +90,7 @@ def test_a_folder_or_a_missing_folder_is_refused(tmp_path: Path) -> None:
 
 _KILLED_WRITER = r"""
 import os, sys
-from inclino.atomic import atomic_output
+from inclino.io.atomic import atomic_output
 with atomic_output(sys.argv[1], force=True) as fh:
     fh.write("x" * 1_000_000)
     fh.flush()
@@ -226,7 +226,7 @@ def test_budget_figure_needs_force(tmp_path: Path, capsys: pytest.CaptureFixture
 
 @pytest.mark.parametrize("suffix", [".csv", ".parquet"])
 def test_an_interrupted_recording_writer_leaves_the_old_file(tmp_path: Path, suffix: str) -> None:
-    from inclino.recording import RecordingWriter, read_recording
+    from inclino.io.recording import RecordingWriter, read_recording
 
     out = tmp_path / f"run{suffix}"
     with RecordingWriter(out, columns=("ax", "ay", "az")) as w:

@@ -9,12 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from inclino.accel_error import GaussianAccelError
 from inclino.calibration import calibrate_six_position, calibrate_turntable
 from inclino.calibration.six_position import SIX_POSITIONS
+from inclino.design.propagation import propagate
 from inclino.errors import InputError
 from inclino.flags import TiltFlag
-from inclino.propagation import propagate
+from inclino.sensor.error_source import GaussianAccelError
 from inclino.tilt import gravity_body, tilt
 
 

@@ -33,7 +33,7 @@ def status(key):
             if line.startswith(key + ":"):
                 return int(line.split()[1]) / 1024.0
 from inclino.cli.main import main
-import inclino.experiment.analysis, inclino.recording, pyarrow.csv, scipy.stats  # the imports
+import inclino.experiment.analysis, inclino.io.recording, pyarrow.csv, scipy.stats  # the imports
 base = status("VmRSS")
 code = main(["experiment", "analyze", sys.argv[1], "--sensor", "paper", "--json"])
 sys.stderr.write(json.dumps({"code": code, "base_mb": base, "peak_mb": status("VmHWM")}) + "\n")

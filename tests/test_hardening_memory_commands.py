@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inclino.frame import Frame, encode_frame
+from inclino.firmware.frame import Frame, encode_frame
 from inclino.tilt import gravity_body
 
 pytestmark = pytest.mark.skipif(
@@ -38,8 +38,8 @@ def status(key):
             if line.startswith(key + ":"):
                 return int(line.split()[1]) / 1024.0
 from inclino.cli.main import main
-import inclino.experiment.analysis, inclino.experiment.fit, inclino.recording, inclino.frame
-import inclino.calibration, inclino.characterize, pyarrow.csv, pyarrow.parquet, scipy.stats
+import inclino.experiment.analysis, inclino.experiment.fit, inclino.io.recording, inclino.firmware.frame
+import inclino.calibration, inclino.noise.characterize, pyarrow.csv, pyarrow.parquet, scipy.stats
 import inclino.cli.calibrate, inclino.cli.characterize, inclino.cli.decode
 base = status("VmRSS")
 code = main(sys.argv[1:])
@@ -62,7 +62,7 @@ def _turntable(path: Path, rows: int) -> Path:
     """A turntable recording (Parquet) of POSITIONS positions (two rounds of 24
     orientations): the long file has longer positions, not more (the fit's size grows with
     the positions, not the samples)."""
-    from inclino.recording import RecordingWriter
+    from inclino.io.recording import RecordingWriter
 
     rng = np.random.default_rng(0)
     cols = ("position", "ref_pitch_deg", "ref_roll_deg", "t", "ax", "ay", "az")

@@ -1,4 +1,4 @@
-"""One output guard for every command that writes (src/inclino/atomic.py): a command's
+"""One output guard for every command that writes (src/inclino/io/atomic.py): a command's
 inputs are never written over, through links and '..'; folder outputs are swapped in whole;
 --force is the same rule everywhere and is checked before any work; a replaced file keeps its
 permissions; SIGTERM unwinds like Ctrl-C. Each test is a finding that once lost data."""
@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inclino.atomic import FOLDER_MARKER, atomic_folder, write_text_atomic
 from inclino.cli.main import main
 from inclino.errors import InputError
-from inclino.frame import Frame, encode_frame
+from inclino.firmware.frame import Frame, encode_frame
+from inclino.io.atomic import FOLDER_MARKER, atomic_folder, write_text_atomic
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from corpus.generate import baseline_turntable_csv  # noqa: E402

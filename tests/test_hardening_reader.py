@@ -15,8 +15,8 @@ from inclino.calibration.six_position import read_section_file
 from inclino.cli.characterize import read_static_segments
 from inclino.cli.main import main
 from inclino.errors import InputError
-from inclino.frame import Frame, decode_stream, encode_ascii
-from inclino.recording import iter_recording, read_recording
+from inclino.firmware.frame import Frame, decode_stream, encode_ascii
+from inclino.io.recording import iter_recording, read_recording
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from corpus.generate import baseline_turntable_csv  # noqa: E402
@@ -113,7 +113,7 @@ def test_the_ascii_crc_text_is_read_strictly(spoil: object) -> None:
 
 
 def test_ascii_flags_are_two_upper_case_hex_digits() -> None:
-    from inclino.frame import crc16_ccitt
+    from inclino.firmware.frame import crc16_ccitt
 
     body = b"INCL,1,1000,1.5000,-2.2500,0.01000,0.02000,0a,16"
     line = b"$" + body + b"*" + f"{crc16_ccitt(body):04X}".encode() + b"\r\n"

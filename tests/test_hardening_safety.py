@@ -139,7 +139,7 @@ def test_loaders_never_execute_data() -> None:
 
 def test_toml_and_json_are_read_as_data() -> None:
     """The TOML loaders use tomllib and the JSON loaders json: data-only parsers."""
-    for name in ("catalog.py", "sensor/io.py"):
+    for name in ("sensor/catalog.py", "sensor/io.py"):
         assert "tomllib.loads" in (SRC / name).read_text()
-    for name in ("calibration/result.py", "calibration/six_position.py", "firmware_export.py"):
+    for name in ("calibration/result.py", "calibration/six_position.py", "firmware/header.py"):
         assert "json.loads" in (SRC / name).read_text()

@@ -32,7 +32,7 @@ mpmath = pytest.importorskip("mpmath")
 ext = pytest.importorskip("inclino._kernels_ext")
 
 tilt_module = sys.modules["inclino.tilt"]
-prop = sys.modules["inclino.propagation"]
+prop = sys.modules["inclino.design.propagation"]
 ISAS = ext.available_isas()
 LIMIT = tilt_module.NEAR_SINGULAR_PITCH_RAD
 

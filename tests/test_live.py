@@ -22,8 +22,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from inclino.cli.main import main
-from inclino.frame import Frame, FrameDecoder, encode_ascii, encode_frame
-from inclino.live import HostTilt, LiveDecoder, Recorder, parse_sample_line
+from inclino.firmware.frame import Frame, FrameDecoder, encode_ascii, encode_frame
+from inclino.firmware.live import HostTilt, LiveDecoder, Recorder, parse_sample_line
 from inclino.sensor import load_sensor
 from inclino.tilt import gravity_body, tilt
 
@@ -284,7 +284,7 @@ def test_terminal_view_under_tmux(tmp_path: Path) -> None:
     feeder = tmp_path / "feed.py"
     feeder.write_text(
         "import sys, time\n"
-        "from inclino.frame import Frame, encode_frame, encode_ascii\n"
+        "from inclino.firmware.frame import Frame, encode_frame, encode_ascii\n"
         "for s in range(400):\n"
         "    f = Frame(s, 40000 * s, 12.5, -47.25, 0.021, 0.034, 8 if s % 50 == 0 else 0, 16)\n"
         "    sys.stdout.buffer.write(encode_ascii(f) if s % 2 else encode_frame(f))\n"

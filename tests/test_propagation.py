@@ -7,7 +7,7 @@ import pytest
 from scipy import stats as sps
 
 from inclino import GaussianAccelError, propagate
-from inclino.propagation import METHODS
+from inclino.design.propagation import METHODS
 
 PAPER = GaussianAccelError.paper()
 DEG = np.rad2deg

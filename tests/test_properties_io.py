@@ -18,11 +18,11 @@ from hypothesis import strategies as st
 
 from inclino.calibration import CalibrationResult
 from inclino.calibration.six_position import SIX_POSITIONS, read_sections
-from inclino.catalog import parse_catalog
 from inclino.errors import InputError
-from inclino.frame import Frame, FrameDecoder, decode_stream, encode_ascii, encode_frame
-from inclino.jsonio import whole_count
-from inclino.recording import Recording, iter_recording, read_recording, write_recording
+from inclino.firmware.frame import Frame, FrameDecoder, decode_stream, encode_ascii, encode_frame
+from inclino.io.jsonio import whole_count
+from inclino.io.recording import Recording, iter_recording, read_recording, write_recording
+from inclino.sensor.catalog import parse_catalog
 from inclino.sensor.io import sensor_from_toml, sensor_to_toml
 from inclino.sensor.model import SensorModel
 

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from inclino.errors import InputError
-from inclino.recording import (
+from inclino.io.recording import (
     EXPERIMENT_COLUMNS,
     Recording,
     RecordingWriter,

@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from inclino.budget import Envelope, error_budget
-from inclino.catalog import FIGURE_KEYS, Datasheet, Figure, PartSpec, load_catalog
 from inclino.cli.main import main
-from inclino.selection import CalibrationResiduals, requirements, select_parts
+from inclino.design.budget import Envelope, error_budget
+from inclino.design.selection import CalibrationResiduals, requirements, select_parts
 from inclino.sensor import SensorModel, sensor_from_part
+from inclino.sensor.catalog import FIGURE_KEYS, Datasheet, Figure, PartSpec, load_catalog
 
 ENV = Envelope(math.radians(60.0), pitch_points=25, roll_points=36)
 
@@ -253,7 +253,7 @@ def test_calibration_replaces_absent_figures_by_residuals() -> None:
 
 
 def test_model_gaps_follow_the_notes() -> None:
-    from inclino.selection import model_gaps
+    from inclino.design.selection import model_gaps
 
     m = SensorModel(notes=("absent: noise_density_ug_per_rthz (x)", "absent: zero_g_offset_mg (x)"))
     assert model_gaps(m) == ("noise_density_ug_per_rthz", "zero_g_offset_mg")

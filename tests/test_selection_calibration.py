@@ -19,7 +19,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inclino.budget import Envelope, error_budget, k_sigma
 from inclino.calibration import (
     CalibrationResult,
     calibrate_multi_position,
@@ -29,16 +28,17 @@ from inclino.calibration import (
 )
 from inclino.calibration.six_position import SIX_POSITIONS
 from inclino.calibration.static import StaticIntervals
-from inclino.catalog import load_catalog
 from inclino.cli.main import main
-from inclino.propagation import propagate
-from inclino.selection import (
+from inclino.design.budget import Envelope, error_budget, k_sigma
+from inclino.design.propagation import propagate
+from inclino.design.selection import (
     CalibrationPlan,
     CalibrationResiduals,
     calibration_term,
     select_parts,
 )
 from inclino.sensor import SensorModel
+from inclino.sensor.catalog import load_catalog
 from inclino.tilt import gravity_body, tilt, wrap_angle
 
 ENV = Envelope(math.radians(60.0), pitch_points=13, roll_points=24)

@@ -10,9 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from inclino.accel_error import AccelErrorSource, GaussianAccelError
-from inclino.propagation import propagate
+from inclino.design.propagation import propagate
 from inclino.sensor import AdcChain, Quantizer, SensorModel
+from inclino.sensor.error_source import AccelErrorSource, GaussianAccelError
 from inclino.sensor.model import BIAS_INSTABILITY_FACTOR
 from inclino.tilt import gravity_body, tilt, wrap_angle
 

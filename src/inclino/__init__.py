@@ -24,31 +24,31 @@ Error sign
 
 from __future__ import annotations
 
-from .accel_error import PAPER_BIAS_G, PAPER_NOISE_G, AccelErrorSource, GaussianAccelError
-from .allan import AllanDeviation, overlapping_adev, simulate_noise
 from .angles import TiltSummary, TiltTable, iter_tilt, tilt_recording
-from .budget import Envelope, ErrorBudget, error_budget
-from .catalog import Catalog, Figure, PartSpec, load_catalog
-from .characterize import (
-    AllanModel,
-    Characterization,
-    averaging_curve,
-    averaging_time_for,
-    characterize,
-)
+from .design.budget import Envelope, ErrorBudget, error_budget
+from .design.propagation import METHODS, TiltErrorStats, propagate
+from .design.selection import CalibrationPlan, CalibrationResiduals, requirements, select_parts
 from .errors import InclinoError, InputError
+from .firmware.frame import Frame, FrameDecoder, decode_stream, encode_ascii, encode_frame
 from .flags import TiltFlag
-from .frame import Frame, FrameDecoder, decode_stream, encode_ascii, encode_frame
-from .propagation import METHODS, TiltErrorStats, propagate
-from .recording import (
+from .io.recording import (
     Recording,
     iter_recording,
     read_recording,
     sample_rate_hz,
     write_recording,
 )
-from .selection import CalibrationPlan, CalibrationResiduals, requirements, select_parts
+from .noise.allan import AllanDeviation, overlapping_adev, simulate_noise
+from .noise.characterize import (
+    AllanModel,
+    Characterization,
+    averaging_curve,
+    averaging_time_for,
+    characterize,
+)
 from .sensor import SensorModel, load_sensor, save_sensor, sensor_from_part
+from .sensor.catalog import Catalog, Figure, PartSpec, load_catalog
+from .sensor.error_source import PAPER_BIAS_G, PAPER_NOISE_G, AccelErrorSource, GaussianAccelError
 from .tilt import (
     TiltResult,
     dcm_nb,

@@ -1,6 +1,6 @@
 """Angles from data: pitch and roll of a recording, per sample or per window, with sigma.
 
-:func:`iter_tilt` turns a recording (a file path, a :class:`~inclino.recording.Recording`,
+:func:`iter_tilt` turns a recording (a file path, a :class:`~inclino.io.recording.Recording`,
 its chunks, an ``(n, 3)`` array or a pandas DataFrame) into rows of pitch and roll, chunk by
 chunk with bounded memory; :func:`tilt_recording` collects them (a :class:`TiltTable`, or a
 pandas DataFrame with ``as_frame=True``); :class:`TiltSummary` gives rows, skipped rows by
@@ -54,10 +54,10 @@ from . import _kernels
 from ._parallel import prefetch
 from .calibration.result import CalibrationResult
 from .calibration.uncertainty import CalibratedAccelError
-from .characterize import AllanModel
 from .errors import InputError
 from .flags import TiltFlag
-from .recording import Recording, SkipReport, iter_recording, sample_rate_hz
+from .io.recording import Recording, SkipReport, iter_recording, sample_rate_hz
+from .noise.characterize import AllanModel
 from .sensor.model import BIAS_INSTABILITY_FACTOR, SensorModel
 from .tilt import PitchFormula, pitch_derivatives, roll_derivatives, tilt, wrap_angle
 from .units import G_N_MPS2
@@ -443,7 +443,7 @@ def recording_chunks(
             opts.setdefault("unit", unit)
         if calibration is not None:
             opts.setdefault("check_unit", False)  # checked after the calibration instead
-            from .recording import recording_metadata
+            from .io.recording import recording_metadata
 
             meta_unit = recording_metadata(source).get("unit")
             if opts.get("unit") is None and meta_unit is None:
@@ -497,7 +497,7 @@ def iter_tilt(
     ----------
     source : path, Recording, iterable of Recording, array_like (n, 3) or DataFrame
         A recording file (CSV or Parquet, read in chunks by
-        :func:`~inclino.recording.iter_recording`), its chunks, or readings in ``unit``
+        :func:`~inclino.io.recording.iter_recording`), its chunks, or readings in ``unit``
         (a DataFrame: columns ``ax, ay, az`` [, ``t``] [, ``temperature_c``]).
     calibration : CalibrationResult, path or None
         Applied first, a_cal = D(T) M (a_raw - b(T)); the readings must be in its
@@ -511,7 +511,7 @@ def iter_tilt(
         Windows of this many samples (exclusive with ``average_s``). Neither: one row per
         sample.
     rate_hz : float or None, Hz
-        Overrides :func:`~inclino.recording.sample_rate_hz` (metadata, else the time
+        Overrides :func:`~inclino.io.recording.sample_rate_hz` (metadata, else the time
         column).
     formula : {"atan2", "asin"}
         Pitch formula (:func:`inclino.tilt.tilt`); roll is atan2.
@@ -522,7 +522,7 @@ def iter_tilt(
     temperature_residual_g : float or array_like (3,), g_n
         r: standard deviation of the temperature model's residual per axis.
     read_options : mapping or None
-        Further keyword options of :func:`~inclino.recording.iter_recording`
+        Further keyword options of :func:`~inclino.io.recording.iter_recording`
         (``accel_columns``, ``time_column``, ``header``, ``counts_per_g`` ...).
     progress : callable or None
         Called after each chunk with the number of input samples read so far.

@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from .accel_error import PAPER_BIAS_G, PAPER_NOISE_G, AccelErrorSource, GaussianAccelError
 from .random import RngLike
 from .report import ReportFiles, StudyInputs, build_study_report, write_report
+from .sensor.error_source import PAPER_BIAS_G, PAPER_NOISE_G, AccelErrorSource, GaussianAccelError
 
 __all__ = ["DEMO_PART", "DEMO_SAMPLES", "DemoResult", "demo_sensor", "run_demo"]
 

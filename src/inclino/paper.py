@@ -20,10 +20,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .accel_error import AccelErrorSource, GaussianAccelError
-from .atomic import atomic_output, atomic_path, check_output
-from .propagation import TiltErrorStats, propagate
+from .design.propagation import TiltErrorStats, propagate
+from .io.atomic import atomic_output, atomic_path, check_output
 from .random import RngLike, spawn
+from .sensor.error_source import AccelErrorSource, GaussianAccelError
 
 __all__ = [
     "PAPER_FIGURE_NAMES",
@@ -63,7 +63,7 @@ class FigureData:
 
     def to_csv(self, path: Path, *, force: bool = True) -> None:
         """Write ``x`` and every series as columns, with a commented header line (atomic:
-        :func:`inclino.atomic.atomic_output`; an existing file is replaced only with force)."""
+        :func:`inclino.io.atomic.atomic_output`; an existing file is replaced only with force)."""
         names = ["x_deg", *self.series]
         data = np.column_stack([self.x, *self.series.values()])
         header = f"{self.title}. {self.note}".strip()
@@ -323,7 +323,7 @@ def write_paper_figures(
 ) -> list[Path]:
     """Write every figure of :func:`paper_study` as PNG, SVG and CSV into ``out_dir``.
 
-    Every file is written atomically (:mod:`inclino.atomic`). With ``force=False`` nothing
+    Every file is written atomically (:mod:`inclino.io.atomic`). With ``force=False`` nothing
     is written if any of the files already exists (InputError naming it).
 
     Returns the paths written.

@@ -30,7 +30,7 @@ import numpy as np
 
 from inclino.calibration import CalibrationResult
 from inclino.calibration.simulate import random_orientations, simulate_recording
-from inclino.frame import Frame, encode_ascii, encode_frame
+from inclino.firmware.frame import Frame, encode_ascii, encode_frame
 from inclino.tilt import gravity_body
 
 __all__ = ["Case", "build_corpus", "baseline_turntable_csv", "EXPECTATIONS", "SKIP_WORDS"]

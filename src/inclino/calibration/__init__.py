@@ -11,7 +11,7 @@ Estimators (each returns a frozen :class:`CalibrationResult`):
   |M (a - b)| = g.
 
 :func:`residual_error_model` turns a result's covariance into an accelerometer error source
-for :func:`inclino.propagation.propagate` (predicted tilt accuracy after compensation).
+for :func:`inclino.design.propagation.propagate` (predicted tilt accuracy after compensation).
 """
 
 from __future__ import annotations

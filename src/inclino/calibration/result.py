@@ -33,9 +33,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import _kernels
 from .._parallel import available_cores
-from ..atomic import write_text_atomic
 from ..errors import InputError
-from ..jsonio import whole_count
+from ..io.atomic import write_text_atomic
+from ..io.jsonio import whole_count
 from ..units import G_N_MPS2
 
 __all__ = [
@@ -339,7 +339,7 @@ class CalibrationResult:
         return out
 
     def apply_recording(self, recording: Any) -> Array:
-        """Compensate a :class:`inclino.recording.Recording` (its ``accel`` and ``unit``,
+        """Compensate a :class:`inclino.io.recording.Recording` (its ``accel`` and ``unit``,
         and ``temperature_c`` when the calibration has a temperature model)."""
         temp = getattr(recording, "temperature_c", None)
         return self.apply(

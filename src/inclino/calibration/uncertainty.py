@@ -9,8 +9,8 @@ reading of a true specific force a is, to first order,
 parameter covariance. Over the population of calibrations the residual error is therefore
 zero-mean with an attitude-dependent covariance J(a) C J(a)^T; the sensor's own noise after
 calibration, M Sigma_n M^T, adds to it. :class:`CalibratedAccelError` implements the
-:class:`~inclino.accel_error.AccelErrorSource` protocol with that covariance, in g_n, so
-:func:`inclino.propagation.propagate` turns it into the predicted pitch and roll accuracy
+:class:`~inclino.sensor.error_source.AccelErrorSource` protocol with that covariance, in g_n, so
+:func:`inclino.design.propagation.propagate` turns it into the predicted pitch and roll accuracy
 after compensation.
 """
 
@@ -86,7 +86,7 @@ def residual_error_model(
     calibration: CalibrationResult, *, noise_std_g: ArrayLike = 0.0
 ) -> CalibratedAccelError:
     """The residual error after compensation with ``calibration``, for
-    :func:`inclino.propagation.propagate`.
+    :func:`inclino.design.propagation.propagate`.
 
     Parameters
     ----------
@@ -96,7 +96,7 @@ def residual_error_model(
 
     Examples
     --------
-    >>> from inclino.propagation import propagate
+    >>> from inclino.design.propagation import propagate
     >>> # stats = propagate(pitch, roll, residual_error_model(cal), method="linear")
     """
     std = np.broadcast_to(np.asarray(noise_std_g, dtype=np.float64), (3,))

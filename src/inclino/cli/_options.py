@@ -10,7 +10,7 @@ import click
 import numpy as np
 from numpy.typing import NDArray
 
-from ..jsonio import dumps
+from ..io.jsonio import dumps
 
 __all__ = [
     "AngleList",
@@ -40,7 +40,7 @@ def time_backwards_note(rec: Any, name: str, consequence: str) -> str | None:
 
 
 def force_option(f: Any) -> Any:
-    """``--force``: the one rule of every command that writes (:mod:`inclino.atomic`): an
+    """``--force``: the one rule of every command that writes (:mod:`inclino.io.atomic`): an
     existing output (a file, or a folder that is not empty) is replaced only with it."""
     return click.option(
         "--force", is_flag=True, help="Replace the output if it exists (never an input)."
@@ -49,7 +49,7 @@ def force_option(f: Any) -> Any:
 
 def relocated(paths: Sequence[Any], tmp: Any, final: Any) -> list[Any]:
     """The final names of ``paths`` written into the temporary folder ``tmp`` of
-    :func:`inclino.atomic.atomic_folder` (``tmp/a/b`` -> ``final/a/b``)."""
+    :func:`inclino.io.atomic.atomic_folder` (``tmp/a/b`` -> ``final/a/b``)."""
     from pathlib import Path
 
     return [Path(final) / Path(p).relative_to(tmp) for p in paths]

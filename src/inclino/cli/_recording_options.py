@@ -5,7 +5,7 @@ first of ``t, time, timestamp, time_s``), ``--no-header``, ``--rate HZ`` (where 
 time), ``--unit g|mps2|counts`` with ``--counts-per-g`` and ``--zero-g-counts``. The old
 names ``--accel-columns`` and ``--rate-hz`` still work for this release, with a
 deprecation line on stderr. No domain logic: the reader is
-:func:`inclino.recording.iter_recording`, the rate :func:`inclino.recording.sample_rate_hz`.
+:func:`inclino.io.recording.iter_recording`, the rate :func:`inclino.io.recording.sample_rate_hz`.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ class RecordingArgs:
     zero_g_counts: np.ndarray | None = None
 
     def read_options(self) -> dict[str, Any]:
-        """Keyword options of :func:`inclino.recording.iter_recording` (unit included)."""
+        """Keyword options of :func:`inclino.io.recording.iter_recording` (unit included)."""
         out: dict[str, Any] = {
             "accel_columns": self.columns,
             "time_column": self.time_column,

@@ -8,8 +8,8 @@ from pathlib import Path
 import click
 
 from ..assumptions import Assumptions
-from ..atomic import atomic_path, check_output
-from ..budget import Envelope, error_budget, plot_budget
+from ..design.budget import Envelope, error_budget, plot_budget
+from ..io.atomic import atomic_path, check_output
 from ..sensor.io import load_sensor
 from ._options import emit_json, format_table
 from ._sensor_options import envelope_options

@@ -1,5 +1,5 @@
 """``inclino calibrate`` and ``inclino compensate``: a thin layer over
-:mod:`inclino.calibration` and :mod:`inclino.recording`."""
+:mod:`inclino.calibration` and :mod:`inclino.io.recording`."""
 
 from __future__ import annotations
 
@@ -11,7 +11,6 @@ from typing import Any
 import click
 import numpy as np
 
-from ..atomic import check_output, write_text_atomic
 from ..calibration import (
     CalibrationResult,
     TurntableSums,
@@ -25,8 +24,9 @@ from ..calibration import (
 )
 from ..calibration.result import default_gravity, default_unit_out
 from ..errors import InputError
-from ..jsonio import dumps
-from ..recording import (
+from ..io.atomic import check_output, write_text_atomic
+from ..io.jsonio import dumps
+from ..io.recording import (
     RATE_METADATA_KEYS,
     Recording,
     RecordingWriter,

@@ -6,7 +6,7 @@ from typing import Any
 
 import click
 
-from ..catalog import BUDGET_FIGURES, FIGURE_KEYS, Catalog, Figure, PartSpec, load_catalog
+from ..sensor.catalog import BUDGET_FIGURES, FIGURE_KEYS, Catalog, Figure, PartSpec, load_catalog
 from ._options import emit_json
 
 __all__ = ["command", "part_summary"]

@@ -1,6 +1,6 @@
 """``inclino characterize``: noise terms of a static recording, a sensor model, an averaging time.
 
-A thin layer over :mod:`inclino.characterize`: read the recording (its static sections),
+A thin layer over :mod:`inclino.noise.characterize`: read the recording (its static sections),
 characterise each axis, print the terms (or ``--json``), write the sensor model, the Allan
 figure and the JSON into ``--out``, and answer the averaging question at an attitude.
 """
@@ -15,8 +15,10 @@ from typing import Any
 import click
 import numpy as np
 
-from ..atomic import atomic_folder, check_output_folder, write_text_atomic
-from ..characterize import (
+from ..errors import InputError
+from ..io.atomic import atomic_folder, check_output_folder, write_text_atomic
+from ..io.jsonio import json_safe
+from ..noise.characterize import (
     MIN_STATIC_S,
     MIN_STATIC_SAMPLES,
     AllanModel,
@@ -27,8 +29,6 @@ from ..characterize import (
     characterize,
     find_static_segments,
 )
-from ..errors import InputError
-from ..jsonio import json_safe
 from ..units import UG_PER_G, deg_to_rad, rad_to_deg
 from ._options import emit_json, force_option, format_table, relocated, time_backwards_note
 
@@ -51,8 +51,8 @@ _MAX_RATE_HZ = 1e6
 
 
 def _rate_of(rec: Any, rate_hz: float | None) -> float:
-    """The recording's rate: :func:`inclino.recording.sample_rate_hz` (the one rule)."""
-    from ..recording import sample_rate_hz
+    """The recording's rate: :func:`inclino.io.recording.sample_rate_hz` (the one rule)."""
+    from ..io.recording import sample_rate_hz
 
     return sample_rate_hz(rec, rate_hz)
 
@@ -76,11 +76,11 @@ def read_static_segments(
 
     ``sections`` is a JSON file ``{"name": {"start": i, "end": j}, ...}`` of sample
     indices (end exclusive); ``use`` a comma-separated subset of its names. Without it, the
-    static segments are found (:func:`inclino.characterize.find_static_segments`), none
+    static segments are found (:func:`inclino.noise.characterize.find_static_segments`), none
     shorter than ``min_static_s``; given sections are taken as static, their runs of fewer
     than MIN_STATIC_SAMPLES samples left out. No segment left is an error.
     """
-    from ..recording import max_rows_in_memory, read_recording
+    from ..io.recording import max_rows_in_memory, read_recording
     from ._recording_options import parse_columns
 
     rec = read_recording(  # the Allan deviation needs every sample: held, up to a limit
@@ -448,7 +448,7 @@ def command(
 
     written: list[str] = []
     if out_dir is not None:
-        from ..allan_figure import save_adev_figure
+        from ..noise.figure import save_adev_figure
         from ..sensor.io import save_sensor
 
         safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in model_name) or "sensor"

@@ -12,9 +12,9 @@ from typing import Any
 import click
 
 from ..errors import InputError
+from ..firmware.frame import DecoderStats, Frame, FrameDecoder
 from ..flags import TiltFlag
-from ..frame import DecoderStats, Frame, FrameDecoder
-from ..jsonio import dumps
+from ..io.jsonio import dumps
 
 __all__ = ["command", "frame_row"]
 

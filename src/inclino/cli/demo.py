@@ -7,8 +7,8 @@ from pathlib import Path
 
 import click
 
-from ..atomic import atomic_folder
 from ..demo import DEMO_SAMPLES, DemoResult, run_demo
+from ..io.atomic import atomic_folder
 from ..report.write import ReportFiles
 from ._options import force_option, relocated
 

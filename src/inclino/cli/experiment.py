@@ -10,14 +10,14 @@ from typing import Any
 import click
 import numpy as np
 
-from ..accel_error import AccelErrorSource, GaussianAccelError
-from ..atomic import atomic_folder, check_output, check_output_folder, write_text_atomic
 from ..experiment.analysis import DEFAULT_CONFIDENCE, ExperimentAnalysis, analyze_recording
 from ..experiment.figures import write_experiment_figures
 from ..experiment.fit import OBSERVABLES, PARAMETER_UNITS, PARAMETERS, fit_experiment
 from ..experiment.protocol import DEFAULT_SAMPLE_RATE_HZ, get_protocol
 from ..experiment.turntable import Turntable, simulate_recording
-from ..recording import UNITS
+from ..io.atomic import atomic_folder, check_output, check_output_folder, write_text_atomic
+from ..io.recording import UNITS
+from ..sensor.error_source import AccelErrorSource, GaussianAccelError
 from ._options import FloatTriple, emit_json, force_option, format_table, relocated
 
 __all__ = ["command"]

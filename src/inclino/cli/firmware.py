@@ -8,9 +8,9 @@ from pathlib import Path
 import click
 import numpy as np
 
-from ..atomic import check_output, write_bytes_atomic
 from ..errors import InputError
-from ..firmware_export import load_firmware_calibration
+from ..firmware.header import load_firmware_calibration
+from ..io.atomic import check_output, write_bytes_atomic
 from ._options import FloatTriple
 
 __all__ = ["command"]

@@ -13,9 +13,9 @@ from typing import Any
 
 import click
 
-from ..atomic import atomic_folder, check_output_folder
 from ..errors import InputError
-from ..recording import DEFAULT_CHUNK_ROWS
+from ..io.atomic import atomic_folder, check_output_folder
+from ..io.recording import DEFAULT_CHUNK_ROWS
 from ._options import emit_json
 
 __all__ = ["command"]

@@ -18,10 +18,18 @@ from typing import Any, TextIO
 
 import click
 
-from ..chain import FirmwareConfig
 from ..errors import InputError
-from ..firmware_export import FirmwareCalibration, load_firmware_calibration
-from ..live import HostTilt, LiveDecoder, LiveRecord, LiveStats, RateMeter, Recorder, flag_names
+from ..firmware.chain import FirmwareConfig
+from ..firmware.header import FirmwareCalibration, load_firmware_calibration
+from ..firmware.live import (
+    HostTilt,
+    LiveDecoder,
+    LiveRecord,
+    LiveStats,
+    RateMeter,
+    Recorder,
+    flag_names,
+)
 from ._options import FloatTriple, force_option
 
 __all__ = ["command"]

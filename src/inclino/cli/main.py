@@ -17,8 +17,8 @@ from typing import IO, Any
 
 import click
 
-from ..atomic import Terminated, terminate_as_interrupt
 from ..errors import InclinoError
+from ..io.atomic import Terminated, terminate_as_interrupt
 
 __all__ = ["cli", "main", "safe_message", "COMMAND_MODULES", "MAX_MESSAGE_CHARS"]
 

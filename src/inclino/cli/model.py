@@ -8,10 +8,10 @@ from typing import Any
 import click
 import numpy as np
 
-from ..accel_error import PAPER_BIAS_G, PAPER_NOISE_G, AccelErrorSource, GaussianAccelError
 from ..assumptions import DEFAULT_PITCH_FORMULA, MEASURED_MINUS_TRUE, PAPER_SIGN, Assumptions
+from ..design.propagation import METHODS, TiltErrorStats, propagate
 from ..errors import InputError
-from ..propagation import METHODS, TiltErrorStats, propagate
+from ..sensor.error_source import PAPER_BIAS_G, PAPER_NOISE_G, AccelErrorSource, GaussianAccelError
 from ..sensor.io import load_sensor
 from ._options import AngleList, FloatTriple, emit_json, format_table
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from ..atomic import atomic_folder
+from ..io.atomic import atomic_folder
 from ..paper import write_paper_figures
 from ._options import force_option, relocated
 

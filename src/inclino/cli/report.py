@@ -10,12 +10,12 @@ from typing import Any
 import click
 import numpy as np
 
-from ..accel_error import PAPER_BIAS_G, PAPER_NOISE_G, AccelErrorSource, GaussianAccelError
-from ..atomic import atomic_folder, check_output_folder
 from ..demo import DemoResult
 from ..errors import InputError
+from ..io.atomic import atomic_folder, check_output_folder
 from ..report import StudyInputs, build_study_report, write_report
 from ..report.write import ReportFiles
+from ..sensor.error_source import PAPER_BIAS_G, PAPER_NOISE_G, AccelErrorSource, GaussianAccelError
 from ._options import FloatTriple, force_option, relocated
 from ._sensor_options import TemperatureRange
 from .demo import print_summary
@@ -198,7 +198,7 @@ def command(
 
     cols = parse_columns(columns)
     if part is not None:
-        from ..catalog import load_catalog
+        from ..sensor.catalog import load_catalog
 
         part = load_catalog().get(part).name  # InputError naming close matches if unknown
     t0 = time.perf_counter()

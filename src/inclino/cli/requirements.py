@@ -6,8 +6,8 @@ import math
 
 import click
 
-from ..budget import Envelope
-from ..selection import requirements
+from ..design.budget import Envelope
+from ..design.selection import requirements
 from ._options import emit_json
 from ._sensor_options import envelope_options
 

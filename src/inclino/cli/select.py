@@ -9,11 +9,9 @@ from typing import Any
 import click
 
 from ..assumptions import Assumptions
-from ..budget import Envelope
 from ..calibration import CalibrationResult
-from ..catalog import BUDGET_FIGURES, PartSpec, load_catalog
-from ..errors import InputError
-from ..selection import (
+from ..design.budget import Envelope
+from ..design.selection import (
     CALIBRATION_METHODS,
     DEFAULT_DWELL_S,
     DEFAULT_REFERENCE_ACCURACY_RAD,
@@ -22,6 +20,8 @@ from ..selection import (
     CalibrationResiduals,
     select_parts,
 )
+from ..errors import InputError
+from ..sensor.catalog import BUDGET_FIGURES, PartSpec, load_catalog
 from ..sensor.io import load_sensor
 from ..sensor.model import SensorModel
 from ._options import emit_json, format_table

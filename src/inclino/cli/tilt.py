@@ -17,10 +17,10 @@ import numpy as np
 
 from ..angles import TILT_COLUMNS, TiltSummary, TiltTable, iter_tilt
 from ..assumptions import Assumptions
-from ..atomic import atomic_path
 from ..calibration.result import CalibrationResult
 from ..errors import InputError
-from ..jsonio import dumps
+from ..io.atomic import atomic_path
+from ..io.jsonio import dumps
 from ._recording_options import RecordingArgs, recording_options
 
 __all__ = ["command"]

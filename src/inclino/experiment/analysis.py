@@ -22,7 +22,7 @@ attitudes is put beside each, with two tests of consistency at level alpha = 1 -
 A position is consistent when both p-values exceed alpha. Over all positions the sum of
 z^2 is chi2(k) under the model, which tests the whole curve at once.
 
-The recording is read in chunks (:func:`inclino.recording.iter_recording`): memory grows
+The recording is read in chunks (:func:`inclino.io.recording.iter_recording`): memory grows
 with the number of positions, not of samples. Sums are shifted by the first value of each
 position so that they stay well conditioned.
 """
@@ -40,16 +40,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..accel_error import AccelErrorSource
+from ..design.propagation import TiltErrorStats, propagate
 from ..errors import InputError
-from ..propagation import TiltErrorStats, propagate
-from ..recording import (
+from ..io.recording import (
     DEFAULT_CHUNK_ROWS,
     EXPERIMENT_COLUMNS,
     Recording,
     SkipReport,
     iter_recording,
 )
+from ..sensor.error_source import AccelErrorSource
 from ..tilt import PitchFormula, RollFormula, TiltResult, tilt, wrap_angle
 
 __all__ = [
@@ -750,7 +750,7 @@ def analyze_recording(
         Rows read at a time.
     **read_options
         ``unit``, ``counts_per_g``, ``zero_g_counts``, ``gravity_mps2``, ``full_scale_g``,
-        ``rename`` of :func:`inclino.recording.iter_recording`.
+        ``rename`` of :func:`inclino.io.recording.iter_recording`.
 
     Returns
     -------

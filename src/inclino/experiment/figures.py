@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..atomic import atomic_output, atomic_path
+from ..io.atomic import atomic_output, atomic_path
 from .analysis import ExperimentAnalysis
 
 __all__ = [

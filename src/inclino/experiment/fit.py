@@ -58,8 +58,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ..accel_error import AccelErrorSource
 from ..random import RngLike, as_generator
+from ..sensor.error_source import AccelErrorSource
 from ..tilt import (
     PitchFormula,
     RollFormula,
@@ -131,7 +131,7 @@ Array = NDArray[np.float64]
 class LinearAccelError:
     """Bias, scale, misalignment and Gaussian noise: a = (I + diag(s) + M) a_true + b + n.
 
-    Implements :class:`~inclino.accel_error.AccelErrorSource` (the fitted sensor).
+    Implements :class:`~inclino.sensor.error_source.AccelErrorSource` (the fitted sensor).
 
     Attributes
     ----------

@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..accel_error import AccelErrorSource
+from ..io.recording import EXPERIMENT_COLUMNS, RecordingWriter
 from ..random import RngLike, spawn
-from ..recording import EXPERIMENT_COLUMNS, RecordingWriter
+from ..sensor.error_source import AccelErrorSource
 from ..tilt import PitchFormula, RollFormula, gravity_body
 from .protocol import Protocol
 
@@ -139,7 +139,7 @@ def simulate_recording(
     chunk_samples : int
         Samples generated and written at a time (bounds memory).
     force, inputs
-        As in :func:`inclino.atomic.check_output`: replace an existing ``out`` only with
+        As in :func:`inclino.io.atomic.check_output`: replace an existing ``out`` only with
         ``force``; never write over one of ``inputs`` (the protocol or sensor file).
 
     Returns

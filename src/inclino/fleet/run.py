@@ -35,11 +35,11 @@ from typing import Any
 import numpy as np
 
 from ..angles import resolve_sensor
-from ..atomic import atomic_output, atomic_path, write_text_atomic
 from ..calibration import CalibrationResult
 from ..errors import InclinoError, InputError
-from ..jsonio import dumps
-from ..recording import DEFAULT_CHUNK_ROWS, SkipReport, sample_rate_hz
+from ..io.atomic import atomic_output, atomic_path, write_text_atomic
+from ..io.jsonio import dumps
+from ..io.recording import DEFAULT_CHUNK_ROWS, SkipReport, sample_rate_hz
 from ..sensor import SensorModel
 from .devices import DeviceSpec, load_device_models
 from .events import EVENT_COLUMNS, detect_events
@@ -463,7 +463,7 @@ def run_fleet(
     default_sensor : str or None
         Sensor model for devices without their own.
     rate_hz : float or None, Hz
-        Sample rate; default each file's (:func:`inclino.recording.sample_rate_hz`).
+        Sample rate; default each file's (:func:`inclino.io.recording.sample_rate_hz`).
     temperature_residual_g : float, g_n
         The temperature model's residual in each window's sigma (``inclino tilt
         --temperature-residual``).

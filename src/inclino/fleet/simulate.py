@@ -3,7 +3,7 @@
 Every device (folder ``ROOT/dev-NNN``) has its own sensor drawn from a catalog part's
 datasheet bounds (bias, scale error, bias and scale temperature coefficients, each uniform
 in +/- the part's figure), its noise from the part's density (white, per-sample
-ND sqrt(rate / 2)) plus a stated bias instability (flicker, :func:`inclino.allan.simulate_noise`,
+ND sqrt(rate / 2)) plus a stated bias instability (flicker, :func:`inclino.noise.allan.simulate_noise`,
 one series over the whole record at a coarse rate),
 a mounting attitude (|pitch| and |roll| in 10..40 deg), and a daily temperature cycle
 T(t) = T0 + A sin(2 pi t / 86400 + phi). It writes, per device:
@@ -34,12 +34,12 @@ from typing import Any
 
 import numpy as np
 
-from ..allan import simulate_noise
-from ..atomic import write_text_atomic
 from ..calibration import CalibrationResult, TemperatureModel
 from ..errors import InputError
+from ..io.atomic import write_text_atomic
+from ..io.recording import RecordingWriter
+from ..noise.allan import simulate_noise
 from ..random import RngLike, as_generator
-from ..recording import RecordingWriter
 from ..sensor import SensorModel, load_sensor, save_sensor
 from ..tilt import gravity_body
 

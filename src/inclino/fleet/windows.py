@@ -32,7 +32,7 @@ from .. import angles as _angles_mod
 from ..angles import WindowNoise, resolve_sensor
 from ..calibration import CalibrationResult
 from ..calibration.uncertainty import CalibratedAccelError
-from ..recording import Recording, SkipReport, sample_rate_hz
+from ..io.recording import Recording, SkipReport, sample_rate_hz
 from ..sensor import SensorModel
 from ..units import G_N_MPS2
 
@@ -292,7 +292,7 @@ def file_start(
     read_options: dict[str, Any] | None = None,
 ) -> FileStart:
     """The origin of a file's window grid (its first usable time) and its rate, read from
-    its first chunk with a usable row (:func:`inclino.recording.sample_rate_hz`)."""
+    its first chunk with a usable row (:func:`inclino.io.recording.sample_rate_hz`)."""
     for rec, _a, _raw, _s in iter_chunks(path, calibration=calibration, read_options=read_options):
         if rec.n:
             rate = sample_rate_hz(rec, rate_hz)

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
-from ..atomic import atomic_output, write_text_atomic
-from ..jsonio import dumps
+from ..io.atomic import atomic_output, write_text_atomic
+from ..io.jsonio import dumps
 
 __all__ = [
     "CsvData",

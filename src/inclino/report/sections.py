@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from ..accel_error import AccelErrorSource, GaussianAccelError
 from ..errors import InputError
 from ..random import RngLike
+from ..sensor.error_source import AccelErrorSource, GaussianAccelError
 from .document import Figure, Section, Table
 from .images import figure_svg
 
@@ -228,7 +228,7 @@ def _sensor(study: Study) -> Section:
                 )
             )
     if inp.part is not None:
-        from ..catalog import load_catalog
+        from ..sensor.catalog import load_catalog
 
         part = load_catalog().get(inp.part)
         rows = []
@@ -381,7 +381,7 @@ def _noise(study: Study) -> Section | None:
     inp = study.inputs
     from matplotlib.figure import Figure as MplFigure
 
-    from ..allan import overlapping_adev
+    from ..noise.allan import overlapping_adev
     from ..random import as_generator
 
     rate_hz = 100.0
@@ -514,7 +514,7 @@ class _Scan:
 
 def _scan_recording(study: Study, path: Path, read_options: dict[str, Any]) -> _Scan:
     """One streaming pass: counts, skipped rows, duration, mean |a| (progress every second)."""
-    from ..recording import iter_recording
+    from ..io.recording import iter_recording
 
     scan = _Scan()
     last = time.monotonic()
@@ -614,7 +614,7 @@ def _recording(study: Study) -> Section | None:
                     f"Compensated with {inp.calibration.name}: {comp.comparison.summary()}."
                 )
     elif scan.n:
-        from ..recording import max_rows_in_memory, read_recording
+        from ..io.recording import max_rows_in_memory, read_recording
 
         # the Allan deviation needs every sample: held whole, up to the stated limit
         rec = read_recording(inp.recording, **read_options, max_rows=max_rows_in_memory())
@@ -625,9 +625,9 @@ def _recording(study: Study) -> Section | None:
 
 
 def _rate_hz(rec: Any) -> float | None:
-    """Sampling rate of a recording (:func:`inclino.recording.sample_rate_hz`), or None."""
+    """Sampling rate of a recording (:func:`inclino.io.recording.sample_rate_hz`), or None."""
     from ..errors import InputError
-    from ..recording import sample_rate_hz
+    from ..io.recording import sample_rate_hz
 
     try:
         return sample_rate_hz(rec)
@@ -637,8 +637,8 @@ def _rate_hz(rec: Any) -> float | None:
 
 def _characterize_static(study: Study, rec: Any) -> tuple[str, list[Figure | Table]]:
     """Noise terms of a recording without reference angles, read as one static record."""
-    from ..allan_figure import adev_figure
-    from ..characterize import characterize
+    from ..noise.characterize import characterize
+    from ..noise.figure import adev_figure
 
     rate = study.inputs.recording_rate_hz or _rate_hz(rec)
     if rate is None:
@@ -978,7 +978,7 @@ def _compensate_and_analyse(
 
     from ..calibration import residual_error_model
     from ..experiment import analyze_recording
-    from ..recording import RecordingWriter, iter_recording
+    from ..io.recording import RecordingWriter, iter_recording
 
     noise_sd = np.sqrt(
         np.diag(np.asarray(study.inputs.test_sensor.noise_covariance(np.array([0.0, 0.0, 1.0]))))
@@ -1016,7 +1016,7 @@ def _experiment_calibration(study: Study) -> Section | None:
     from matplotlib.figure import Figure as MplFigure
 
     from ..calibration import calibrate_turntable
-    from ..recording import read_recording
+    from ..io.recording import read_recording
 
     if _noiseless(study.inputs.test_sensor):
         return None
@@ -1205,7 +1205,7 @@ def _candidate_row(label: str, c: Any) -> tuple[Any, ...]:
 @dataclass(frozen=True)
 class _Setting:
     """One setting the selection is answered for: how it is named in a sentence, and
-    the options of :func:`~inclino.selection.select_parts`."""
+    the options of :func:`~inclino.design.selection.select_parts`."""
 
     key: str
     column: str
@@ -1244,9 +1244,9 @@ def _selection_study(study: Study) -> dict[str, Any]:
     selection section and the part's own section)."""
     if "selection" in study.cache:
         return study.cache["selection"]  # type: ignore[no-any-return]
-    from ..budget import Envelope
-    from ..catalog import load_catalog
-    from ..selection import DEFAULT_TEMPERATURE_RESIDUAL, CalibrationPlan, select_parts
+    from ..design.budget import Envelope
+    from ..design.selection import DEFAULT_TEMPERATURE_RESIDUAL, CalibrationPlan, select_parts
+    from ..sensor.catalog import load_catalog
 
     inp = study.inputs
     cat = load_catalog()
@@ -1386,7 +1386,7 @@ def _selection_study(study: Study) -> dict[str, Any]:
 
 def _short_missing(c: Any) -> str:
     """A candidate's missing figures by their short names (noise, offset_tc, ...)."""
-    from ..catalog import BUDGET_FIGURES
+    from ..sensor.catalog import BUDGET_FIGURES
 
     short = {keys[0]: term for term, keys in BUDGET_FIGURES.items()}
     return ", ".join(short.get(m, m) for m in c.missing)
@@ -1481,15 +1481,15 @@ def _selection_lead(study: Study, sel: dict[str, Any]) -> tuple[str, ...]:
 
 
 def _pct_assumed() -> str:
-    from ..selection import DEFAULT_TEMPERATURE_RESIDUAL
+    from ..design.selection import DEFAULT_TEMPERATURE_RESIDUAL
 
     return f"{DEFAULT_TEMPERATURE_RESIDUAL:.0%}"
 
 
 def _selection(study: Study) -> Section:
-    from ..budget import Envelope, plot_budget
-    from ..catalog import load_catalog
-    from ..selection import CalibrationPlan, requirements, select_parts
+    from ..design.budget import Envelope, plot_budget
+    from ..design.selection import CalibrationPlan, requirements, select_parts
+    from ..sensor.catalog import load_catalog
 
     inp = study.inputs
     cat = load_catalog()
@@ -1654,13 +1654,13 @@ def _your_part(study: Study) -> Section | None:
     inp = study.inputs
     if inp.part is None:
         return None
-    from ..budget import plot_budget
-    from ..catalog import load_catalog
+    from ..design.budget import plot_budget
+    from ..sensor.catalog import load_catalog
 
     name = load_catalog().get(inp.part).name
     sel = _selection_study(study)
     settings = sel["settings"]
-    from ..selection import select_parts
+    from ..design.selection import select_parts
 
     env, env_hot = sel["envelopes"]
     part = load_catalog().get(inp.part)

@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..atomic import write_text_atomic
 from ..errors import InputError
+from ..io.atomic import write_text_atomic
 from .document import Figure, Report, Table, check_names, dump_json, safe_name
 from .html import render_html
 
@@ -48,7 +48,7 @@ def write_report(report: Report, out_dir: Path, *, force: bool = True) -> Report
 
     Files: ``report.html``, ``report.json``, and ``data/<item>.csv`` (figures also
     ``data/<item>.json`` where they carry JSON data), each written atomically
-    (:mod:`inclino.atomic`). Existing files of the same names are replaced (with
+    (:mod:`inclino.io.atomic`). Existing files of the same names are replaced (with
     ``force=False``, a folder that already holds a report is refused); other files are
     left alone.
     """

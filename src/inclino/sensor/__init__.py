@@ -3,7 +3,7 @@
 - :class:`SensorModel` (``model.py``): bias and its drift, scale error and its drift,
   misalignment / cross-axis, nonlinearity, noise (density over a bandwidth, Allan terms),
   saturation and the digital chain (output word or A/D converter); it is an
-  :class:`~inclino.accel_error.AccelErrorSource`, so :func:`inclino.propagate` takes it.
+  :class:`~inclino.sensor.error_source.AccelErrorSource`, so :func:`inclino.propagate` takes it.
 - :class:`Quantizer` (``quantization.py``): the staircase and the quantised Gaussian's mean
   and variance.
 - :func:`sensor_from_part` (``from_part.py``): a catalog part's figures as a model.

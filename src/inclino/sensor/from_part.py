@@ -43,8 +43,8 @@ from typing import Any
 
 import numpy as np
 
-from ..catalog import Figure, PartSpec
 from ..errors import InputError
+from .catalog import Figure, PartSpec
 from .model import BIAS_INSTABILITY_FACTOR, AdcChain, SensorModel
 
 __all__ = [

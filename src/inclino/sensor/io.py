@@ -31,9 +31,9 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from ..atomic import write_text_atomic
 from ..errors import InputError
-from ..jsonio import whole_count
+from ..io.atomic import write_text_atomic
+from ..io.jsonio import whole_count
 from .model import SensorModel
 
 __all__ = [
@@ -203,7 +203,7 @@ def load_sensor(name_or_path: str | Path, **part_options: Any) -> SensorModel:
             except TypeError as exc:
                 raise InputError(f"{p}: {exc}") from None
         return model
-    from ..catalog import load_catalog
+    from .catalog import load_catalog
     from .from_part import sensor_from_part
 
     part = load_catalog().get(str(name_or_path))

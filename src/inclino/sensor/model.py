@@ -25,7 +25,7 @@ Averaged over tau >= tau_1 the reading's noise is the Allan deviation
 (0.664 = sqrt(2 ln 2 / pi)): white noise falls as 1/sqrt(tau) down to the bias-instability
 floor, and random walk raises it again.
 
-As an :class:`~inclino.accel_error.AccelErrorSource`: ``mean_reading`` is the expected
+As an :class:`~inclino.sensor.error_source.AccelErrorSource`: ``mean_reading`` is the expected
 reading E[Q(sat(y + n))] (the quantised Gaussian's closed form: the staircase when the
 noise is far below one LSB, y itself when it is far above), ``noise_covariance`` the
 reading's variance (s^2 + LSB^2/12 when the noise dithers the quantiser, ~0 when it does

@@ -27,9 +27,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import InputError
+from ..errors import InputError
+from ..units import G_N_MPS2
 from .frame import crc16_ccitt
-from .units import G_N_MPS2
 
 __all__ = [
     "BLOB_SIZE",
@@ -326,7 +326,7 @@ def load_firmware_calibration(
         raise InputError(f"{p}: nested too deeply to be a calibration JSON") from None
     if not isinstance(data, dict):
         raise InputError(f"{p}: calibration JSON must be an object")
-    from .calibration.result import CalibrationResult
+    from ..calibration.result import CalibrationResult
 
     try:
         CalibrationResult.from_dict(data)

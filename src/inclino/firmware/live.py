@@ -3,13 +3,13 @@
 A live session reads bytes from a serial port, a file or a process's output, and turns them
 into :class:`LiveRecord` rows:
 
-- the firmware's frames, binary or ASCII in any mix (:class:`inclino.frame.FrameDecoder`);
+- the firmware's frames, binary or ASCII in any mix (:class:`inclino.firmware.frame.FrameDecoder`);
 - plain text lines ``ax,ay,az`` (commas, semicolons or blanks between three numbers, in g_n or
   in raw counts), as a microcontroller's print loop writes them. The host runs the MCU's
   block computation on them (:class:`HostTilt`: counts -> g, calibration a = M (a_raw - b),
   block mean, :func:`inclino.tilt.tilt` with its flags, and the live sigma
   sqrt(J Sigma J^T / N) from the block's sample covariance, as
-  :func:`inclino.chain.reference_blocks`; a one-sample block takes its sigma from a sensor
+  :func:`inclino.firmware.chain.reference_blocks`; a one-sample block takes its sigma from a sensor
   model, ``propagate(..., method="linear")``, when one is given).
 
 :class:`LiveDecoder` does both on the same stream (a line that is not three numbers is
@@ -34,14 +34,14 @@ from typing import IO, Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from .atomic import atomic_path, check_output
+from ..design.propagation import propagate
+from ..errors import InputError
+from ..flags import TiltFlag
+from ..io.atomic import atomic_path, check_output
+from ..tilt import PitchFormula
 from .chain import FirmwareConfig, reference_blocks
-from .errors import InputError
-from .firmware_export import FirmwareCalibration
-from .flags import TiltFlag
 from .frame import DecoderStats, Frame, FrameDecoder
-from .propagation import propagate
-from .tilt import PitchFormula
+from .header import FirmwareCalibration
 
 __all__ = [
     "RECORD_COLUMNS",

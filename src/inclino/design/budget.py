@@ -44,8 +44,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from .sensor.model import SensorModel
-from .tilt import (
+from ..sensor.model import SensorModel
+from ..tilt import (
     PitchFormula,
     RollFormula,
     gravity_body,

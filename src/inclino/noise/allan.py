@@ -44,8 +44,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .jsonio import whole_count
-from .random import RngLike, as_generator
+from ..io.jsonio import whole_count
+from ..random import RngLike, as_generator
 
 __all__ = [
     "ONE_SIGMA",

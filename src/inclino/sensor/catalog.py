@@ -33,7 +33,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Literal
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = [
     "BUDGET_FIGURES",

@@ -1,7 +1,7 @@
 """Sensor selection (which parts meet a tilt accuracy) and its inverse (what a part must meet).
 
 :func:`select_parts` builds each catalog part's :class:`~inclino.sensor.SensorModel`
-(:func:`~inclino.sensor.sensor_from_part`), takes its :func:`~inclino.budget.error_budget`
+(:func:`~inclino.sensor.sensor_from_part`), takes its :func:`~inclino.design.budget.error_budget`
 over the envelope, and ranks the parts by the larger of the predicted pitch and roll errors
 (worst case by default, or RSS). A part meets the target when both are within it. Each
 result names its dominant term and the datasheet figures it lacks: a missing figure is a
@@ -42,16 +42,16 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from ..calibration import CalibrationResult, residual_error_model
+from ..calibration._linear import fit_linear
+from ..calibration.multi_position import UPPER_INDEX, magnitude_jacobian
+from ..calibration.six_position import SIX_POSITIONS, six_position_covariance
+from ..sensor.catalog import PartSpec
+from ..sensor.from_part import sensor_from_part
+from ..sensor.model import SensorModel
+from ..tilt import PitchFormula, gravity_body
 from .budget import Combine, Envelope, ErrorBudget, TermContribution, error_budget, k_sigma
-from .calibration import CalibrationResult, residual_error_model
-from .calibration._linear import fit_linear
-from .calibration.multi_position import UPPER_INDEX, magnitude_jacobian
-from .calibration.six_position import SIX_POSITIONS, six_position_covariance
-from .catalog import PartSpec
 from .propagation import propagate
-from .sensor.from_part import sensor_from_part
-from .sensor.model import SensorModel
-from .tilt import PitchFormula, gravity_body
 
 __all__ = [
     "CALIBRATED_FIGURES",
@@ -262,7 +262,7 @@ class CalibrationPlan:
                 out[row, axis] = sign
             return out
         if self.method == "turntable":
-            from .experiment.protocol import paper_pitch, paper_roll
+            from ..experiment.protocol import paper_pitch, paper_roll
 
             sweeps = [paper_pitch(samples=1), paper_roll(samples=1)]
             pitch = np.concatenate([p.pitch_rad for p in sweeps])
@@ -443,7 +443,7 @@ class Candidate:
         }
 
 
-#: Catalog figure keys of a budget (see ``inclino.catalog.BUDGET_FIGURES``) and the model
+#: Catalog figure keys of a budget (see ``inclino.sensor.catalog.BUDGET_FIGURES``) and the model
 #: fields that hold them: a model's note "absent: KEY" is a gap until the field is set.
 _GAP_FIELDS: dict[str, str] = {
     "noise_density_ug_per_rthz": "noise",
@@ -522,7 +522,7 @@ def select_parts(
     confidence : float
         Of the random term (k sigma).
     combine : {"worst", "rss"}
-        How the terms add up (see :mod:`inclino.budget`).
+        How the terms add up (see :mod:`inclino.design.budget`).
     bandwidth_hz, averaging_s :
         Passed to :func:`~inclino.sensor.sensor_from_part` (bandwidth clipped to the part's);
         set on a SensorModel when given.
@@ -689,7 +689,7 @@ def _drift_left(model: SensorModel, plan: CalibrationPlan, envelope: Envelope) -
 
 def _calibrated_above_raw(raw_gaps: tuple[str, ...], budget: ErrorBudget, raw_rad: float) -> str:
     """Why a calibrated error exceeds the raw one, in one clause for the table."""
-    from .catalog import BUDGET_FIGURES
+    from ..sensor.catalog import BUDGET_FIGURES
 
     short = {keys[0]: term for term, keys in BUDGET_FIGURES.items()}
     lacking = [short.get(g, g) for g in raw_gaps if g in CALIBRATED_FIGURES]

@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from .atomic import atomic_path
+from ..io.atomic import atomic_path
+from ..units import UG_PER_G, rad_to_deg
 from .characterize import AveragingCurve, AveragingTarget, Characterization
-from .units import UG_PER_G, rad_to_deg
 
 __all__ = ["adev_figure", "save_adev_figure"]
 
@@ -129,7 +129,7 @@ def save_adev_figure(
     out.mkdir(parents=True, exist_ok=True)
     fig = adev_figure(char, curve, target)
     png, svg = out / f"{stem}.png", out / f"{stem}.svg"
-    with atomic_path(png, force=True) as tmp:  # never half-written (inclino.atomic)
+    with atomic_path(png, force=True) as tmp:  # never half-written (inclino.io.atomic)
         fig.savefig(tmp, dpi=150, format="png")
     with atomic_path(svg, force=True) as tmp:
         fig.savefig(tmp, metadata={"Date": None}, format="svg")

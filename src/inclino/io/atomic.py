@@ -41,7 +41,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import IO, Literal, overload
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = [
     "FOLDER_MARKER",

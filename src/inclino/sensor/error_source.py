@@ -21,7 +21,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .random import RngLike, as_generator
+from ..random import RngLike, as_generator
 
 __all__ = ["AccelErrorSource", "GaussianAccelError", "PAPER_BIAS_G", "PAPER_NOISE_G"]
 

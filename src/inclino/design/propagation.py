@@ -36,11 +36,11 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _kernels
-from ._parallel import for_each_span, ordered_map, resolve_workers
-from .accel_error import AccelErrorSource, GaussianAccelError
-from .random import RngLike, spawn
-from .tilt import (
+from .. import _kernels
+from .._parallel import for_each_span, ordered_map, resolve_workers
+from ..random import RngLike, spawn
+from ..sensor.error_source import AccelErrorSource, GaussianAccelError
+from ..tilt import (
     DEFAULT_MU,
     Grad3,
     Hess6,
@@ -643,7 +643,7 @@ def _analytic(
     """The blocked, multi-threaded "linear" / "exact" over the grid; agrees with the
     reference (:func:`_linear_reference`, :func:`_exact_reference`) to rounding (tested).
 
-    A :class:`~inclino.accel_error.GaussianAccelError` with independent axes takes the
+    A :class:`~inclino.sensor.error_source.GaussianAccelError` with independent axes takes the
     closed forms of :func:`_gaussian_moments` (on a separable grid, the trigonometry runs
     on the axes only); any other source the component-wise derivatives of
     :func:`_analytic_block`. Points where an output is not finite are recomputed by the
@@ -921,7 +921,7 @@ def _monte_carlo(
     reduces its draws to six shifted sums per point at once (:func:`_mc_sums`), so memory
     is a few MB per thread whatever the sample count. Tasks are consumed in a fixed
     order, so the result does not depend on ``workers``. For a
-    :class:`~inclino.accel_error.GaussianAccelError` the noise is drawn in float32 by the
+    :class:`~inclino.sensor.error_source.GaussianAccelError` the noise is drawn in float32 by the
     ziggurat (``standard_normal(dtype=float32)``, half the cost of float64) and scaled by
     the covariance's factor in float64; the readings, angles and sums are float64. Other
     sources draw through ``error.sample``.
@@ -1173,7 +1173,7 @@ def propagate(
     pitch, roll : array_like, rad
         True attitudes, broadcast to the grid's shape; |pitch| <= pi/2.
     error : AccelErrorSource
-        The accelerometer's error (e.g. :class:`~inclino.accel_error.GaussianAccelError`).
+        The accelerometer's error (e.g. :class:`~inclino.sensor.error_source.GaussianAccelError`).
     method : {"paper", "linear", "exact", "monte-carlo"}
         See the module docstring.
     pitch_formula : {"atan2", "asin"}

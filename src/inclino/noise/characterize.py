@@ -16,7 +16,7 @@ into a sensor model unchanged.
 
 Fit (per axis)
 --------------
-1. The overlapping Allan deviation (:func:`inclino.allan.overlapping_adev`), pooled over
+1. The overlapping Allan deviation (:func:`inclino.noise.allan.overlapping_adev`), pooled over
    the static segments.
 2. A weighted non-negative least-squares fit of the three-term Allan variance, each point
    weighted by its chi-squared variance 2 sigma^4 / edf, the edf taken for the noise type
@@ -50,11 +50,11 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..calibration.static import detect_static, sliding_variance_magnitude
+from ..errors import InputError
+from ..io.jsonio import whole_count
+from ..tilt import PitchFormula, RollFormula, gravity_body, pitch_derivatives, roll_derivatives
 from .allan import AllanDeviation, TauSpec, chi2_interval, overlapping_adev
-from .calibration.static import detect_static, sliding_variance_magnitude
-from .errors import InputError
-from .jsonio import whole_count
-from .tilt import PitchFormula, RollFormula, gravity_body, pitch_derivatives, roll_derivatives
 
 __all__ = [
     "AXES",
@@ -358,7 +358,7 @@ def fit_noise_terms(
     Parameters
     ----------
     adev : AllanDeviation
-        Of readings in g (see :func:`inclino.allan.overlapping_adev`).
+        Of readings in g (see :func:`inclino.noise.allan.overlapping_adev`).
     confidence : float
         Probability of each term's interval.
     tau_range_s : (float, float) or None
@@ -586,7 +586,7 @@ class Characterization:
             (sigma_1 / ND)^2 / enbw_factor, so that the model's one-sample noise and its
             averaging agree with the recording.
         """
-        from .sensor.model import SensorModel
+        from ..sensor.model import SensorModel
 
         model = base if base is not None else SensorModel(name=name or "characterized")
         notes = list(model.notes)
@@ -873,7 +873,7 @@ def characterize(
 
     Examples
     --------
-    >>> from inclino.allan import simulate_noise
+    >>> from inclino.noise.allan import simulate_noise
     >>> y = np.stack([simulate_noise(2**16, 100.0, noise_density_per_rthz=1e-4, rng=i)
     ...               for i in range(3)], axis=-1)
     >>> c = characterize(y, 100.0)

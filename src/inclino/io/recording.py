@@ -43,8 +43,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import InputError
-from .units import G_N_MPS2
+from ..errors import InputError
+from ..units import G_N_MPS2
 
 __all__ = [
     "ACCEL_COLUMNS",
@@ -1645,7 +1645,7 @@ class RecordingWriter:
         from .atomic import atomic_path
 
         # Written to a temporary file beside the destination, renamed over it by close():
-        # an interrupted run never leaves a half-written recording (inclino.atomic).
+        # an interrupted run never leaves a half-written recording (inclino.io.atomic).
         self._atomic = atomic_path(self.path, force=self.force, inputs=self.inputs)
         target = self._atomic.__enter__()
 

@@ -3,8 +3,8 @@
 accelerometer + A/D (:class:`inclino.sensor.SensorModel`, raw counts) -> MCU (the C core of
 ``firmware/``, loaded through ctypes: block mean and covariance, calibration, tilt, live
 sigma, frames) -> output interface (the bytes of the frames) -> host
-(:class:`inclino.frame.FrameDecoder`) -> decoded angle errors, compared with the error model
-(:func:`inclino.propagation.propagate` on the block mean's error).
+(:class:`inclino.firmware.frame.FrameDecoder`) -> decoded angle errors, compared with the error model
+(:func:`inclino.design.propagation.propagate` on the block mean's error).
 
 Three parts:
 
@@ -33,12 +33,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .firmware_export import FirmwareCalibration
-from .flags import TiltFlag
+from ..design.propagation import TiltErrorStats, propagate
+from ..flags import TiltFlag
+from ..random import RngLike, as_generator
+from ..tilt import PitchFormula, gravity_body, pitch_derivatives, roll_derivatives, tilt, wrap_angle
 from .frame import FRAME_SIZE, DecoderStats, Frame, FrameDecoder
-from .propagation import TiltErrorStats, propagate
-from .random import RngLike, as_generator
-from .tilt import PitchFormula, gravity_body, pitch_derivatives, roll_derivatives, tilt, wrap_angle
+from .header import FirmwareCalibration
 
 __all__ = [
     "LIBRARY_ENV",
@@ -56,7 +56,7 @@ __all__ = [
 
 #: Environment variable naming the built shared library.
 LIBRARY_ENV = "INCLINO_FIRMWARE_LIB"
-_REPO_ROOT = Path(__file__).resolve().parents[2]
+_REPO_ROOT = Path(__file__).resolve().parents[3]
 _PITCH_CODE = {"atan2": 0, "asin": 1}
 
 Array = NDArray[np.float64]
@@ -568,7 +568,7 @@ class ChainResult:
         The live estimates in the frames.
     flags : (K, B) uint8
     predicted : TiltErrorStats
-        The error model for one block mean (:func:`inclino.propagation.propagate`,
+        The error model for one block mean (:func:`inclino.design.propagation.propagate`,
         method ``"exact"``), shape (K,).
     block_size : int
     decoder : DecoderStats
