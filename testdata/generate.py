@@ -216,7 +216,7 @@ def tilt_vectors(rng: np.random.Generator) -> list[str]:
         a32 = np.asarray(a, dtype=np.float32)
         g32 = np.float32(g)
         a64 = a32.astype(np.float64)
-        t = tilt(a64, pitch_formula=formula, g=float(g32))
+        t = tilt(a64, pitch_formula=formula, gravity_g=float(g32))
         p_exact, r_exact = tilt_exact_deg([_mp(x) for x in a64], a64, formula, float(g32))
         pitch_deg = _agree("pitch", p_exact, float(np.rad2deg(t.pitch)))
         roll_deg = _agree("roll", r_exact, float(np.rad2deg(t.roll)))

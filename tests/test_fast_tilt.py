@@ -26,7 +26,7 @@ def _reference(a: np.ndarray, **kw: object) -> object:
     opts = dict(
         pitch_formula="atan2",
         roll_formula="atan2",
-        g=1.0,
+        gravity_g=1.0,
         mu=0.01,
         near_singular_pitch_rad=tilt_module.NEAR_SINGULAR_PITCH_RAD,
     )
@@ -102,7 +102,7 @@ def test_random_directions_near_singular_everywhere() -> None:
     [
         dict(pitch_formula="asin"),
         dict(roll_formula="regularized", mu=0.05),
-        dict(pitch_formula="asin", g=1.02),
+        dict(pitch_formula="asin", gravity_g=1.02),
         dict(near_singular_pitch_rad=0.05),
         dict(near_singular_pitch_rad=np.deg2rad(60.0)),
     ],

@@ -157,7 +157,7 @@ def test_tilt_is_correctly_rounded_within_the_stated_ulps(
     if key not in _REF_CACHE:
         _REF_CACHE[key] = _exact(a, pitch_formula, roll_formula, g, mu, dtype)
     exact_p, exact_r = _REF_CACHE[key]
-    kw = dict(pitch_formula=pitch_formula, roll_formula=roll_formula, g=g, mu=mu)
+    kw = dict(pitch_formula=pitch_formula, roll_formula=roll_formula, gravity_g=g, mu=mu)
     with np.errstate(all="ignore"):
         res = tilt(a, **kw)
         ref = tilt_module._tilt_reference(a, near_singular_pitch_rad=LIMIT, **kw)
@@ -220,7 +220,7 @@ def test_the_flags_edges_are_covered() -> None:
     for dtype in (np.float64, np.float32):
         with np.errstate(all="ignore"):
             f = tilt_module._tilt_reference(
-                _edge_vectors(dtype), pitch_formula="asin", roll_formula="atan2", g=1.0,
+                _edge_vectors(dtype), pitch_formula="asin", roll_formula="atan2", gravity_g=1.0,
                 mu=0.01, near_singular_pitch_rad=LIMIT,
             ).flags  # fmt: skip
         for flag in (TiltFlag.ZERO_VECTOR, TiltFlag.ASIN_DOMAIN, TiltFlag.ROLL_UNOBSERVABLE):
@@ -410,7 +410,7 @@ def test_missing_extension_falls_back_to_numpy_and_says_so(
         res = tilt(a)
     assert _kernels.ext() is None
     ref = tilt_module._tilt_reference(
-        a, pitch_formula="atan2", roll_formula="atan2", g=1.0, mu=0.01,
+        a, pitch_formula="atan2", roll_formula="atan2", gravity_g=1.0, mu=0.01,
         near_singular_pitch_rad=LIMIT,
     )  # fmt: skip
     np.testing.assert_array_equal(res.pitch, ref.pitch)

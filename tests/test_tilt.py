@@ -29,7 +29,7 @@ def test_gravity_is_dcm_times_down() -> None:
     yaw, pitch, roll = rng.uniform(-3, 3, 50), rng.uniform(-1.5, 1.5, 50), rng.uniform(-3, 3, 50)
     c = dcm_nb(yaw, pitch, roll)
     np.testing.assert_allclose(
-        c @ np.array([0, 0, 9.8]), gravity_body(pitch, roll, g=9.8), atol=1e-12
+        c @ np.array([0, 0, 9.8]), gravity_body(pitch, roll, gravity_g=9.8), atol=1e-12
     )
     # C_n^b is a rotation: orthonormal, det +1
     np.testing.assert_allclose(

@@ -557,10 +557,10 @@ def iter_tilt(
     if not np.all(np.isfinite(temp_res) & (temp_res >= 0)):
         raise InputError("the temperature residual must be finite and >= 0 g")
     to_g = 1.0
-    g_asin = 1.0
+    gravity_g = 1.0
     if cal is not None:
         to_g = 1.0 / G_N_MPS2 if cal.unit_out == "mps2" else 1.0
-        g_asin = cal.gravity * to_g
+        gravity_g = cal.gravity * to_g
     cal_error = None if cal is None else CalibratedAccelError(cal)
 
     state: dict[str, Any] = {"carry": None, "index": 0, "read": 0, "checked": False}
@@ -618,7 +618,7 @@ def iter_tilt(
             final=False,
         )
         table = window_angles(
-            rows, noise, rate, cal_error, cal, temp_res, formula, g_asin, have_temp
+            rows, noise, rate, cal_error, cal, temp_res, formula, gravity_g, have_temp
         )
         yield replace(table, skipped=skipped, samples_read=n_in, notes=notes)
         notes = ()
@@ -639,7 +639,7 @@ def iter_tilt(
         have_temp=bool(have_temp),
         final=True,
     )
-    yield window_angles(rows, noise, rate, cal_error, cal, temp_res, formula, g_asin, have_temp)
+    yield window_angles(rows, noise, rate, cal_error, cal, temp_res, formula, gravity_g, have_temp)
 
 
 def _notes(
@@ -698,11 +698,11 @@ def calibrated_chunk(
         if not state["checked"] and rec.n:
             norms = np.linalg.norm(a if keep is None else a[keep], axis=1)
             norm = float(np.median(norms)) if norms.size else 1.0
-            g = cal.gravity * to_g
-            if not 0.5 * g <= norm <= 2.0 * g:
+            gravity_g = cal.gravity * to_g
+            if not 0.5 * gravity_g <= norm <= 2.0 * gravity_g:
                 raise InputError(
                     f"{rec.source}: calibrated, the median |a| is {norm:.4g} g, not about "
-                    f"{g:g} g: the data are not in the calibration's unit_in "
+                    f"{gravity_g:g} g: the data are not in the calibration's unit_in "
                     f"{cal.unit_in!r} (check --unit and the file's metadata)"
                 )
             state["checked"] = True
@@ -871,7 +871,7 @@ def window_angles(
     cal: CalibrationResult | None,
     temp_res: Array,
     formula: PitchFormula,
-    g_asin: float,
+    gravity_g: float,
     have_temp: bool | None,
 ) -> TiltTable:
     """Angles and sigma of window sums (module docstring)."""
@@ -881,13 +881,13 @@ def window_angles(
         return _empty_table(bool(have_temp))
     nf = n.astype(np.float64)
     a = rows["sum_a"] / nf[:, None] if m and np.any(n != 1) else np.asarray(rows["sum_a"])
-    res = tilt(a, pitch_formula=formula, g=g_asin)
+    res = tilt(a, pitch_formula=formula, gravity_g=gravity_g)
     flags = res.flags.astype(np.uint8)
     sat = np.asarray(rows["saturated"], dtype=bool)
     if sat.any():
         flags = flags | np.where(sat, np.uint8(TiltFlag.SATURATED), np.uint8(0))
     var = noise.variance_g2(nf, rate) if np.any(noise.sample_var_g2 > 0) or _slow(noise) else None
-    _, gp, _ = pitch_derivatives(a, formula=formula, g=g_asin)
+    _, gp, _ = pitch_derivatives(a, formula=formula, gravity_g=gravity_g)
     _, gr, _ = roll_derivatives(a)
     var_p = np.zeros(m)
     var_r = np.zeros(m)

@@ -136,7 +136,9 @@ def dcm_nb(yaw: ArrayLike, pitch: ArrayLike, roll: ArrayLike) -> NDArray[np.floa
     return c
 
 
-def gravity_body(pitch: ArrayLike, roll: ArrayLike, *, g: float = 1.0) -> NDArray[np.float64]:
+def gravity_body(
+    pitch: ArrayLike, roll: ArrayLike, *, gravity_g: float = 1.0
+) -> NDArray[np.float64]:
     """Specific force read by an ideal sensor at rest (paper Eq. 2).
 
     a = C_n^b [0, 0, g]^T = g (-sin theta, cos theta sin gamma, cos theta cos gamma).
@@ -145,8 +147,8 @@ def gravity_body(pitch: ArrayLike, roll: ArrayLike, *, g: float = 1.0) -> NDArra
     ----------
     pitch, roll : array_like, rad
         Broadcastable to a common shape ``S``.
-    g : float
-        Gravity in the output unit (1.0: output in g_n).
+    gravity_g : float
+        Local gravity in g_n (default 1.0); the output is in the same unit as ``gravity_g``.
 
     Returns
     -------
@@ -157,23 +159,23 @@ def gravity_body(pitch: ArrayLike, roll: ArrayLike, *, g: float = 1.0) -> NDArra
     )
     ct = np.cos(th)
     out = np.empty(th.shape + (3,))
-    out[..., 0] = -g * np.sin(th)
-    out[..., 1] = g * ct * np.sin(ga)
-    out[..., 2] = g * ct * np.cos(ga)
+    out[..., 0] = -gravity_g * np.sin(th)
+    out[..., 1] = gravity_g * ct * np.sin(ga)
+    out[..., 2] = gravity_g * ct * np.cos(ga)
     return out
 
 
-def pitch_asin(accel: ArrayLike, *, g: float = 1.0) -> Array:
+def pitch_asin(accel: ArrayLike, *, gravity_g: float = 1.0) -> Array:
     """Pitch by paper Eq. 3, theta = asin(-a_x / g) (rad); NaN where |a_x / g| > 1.
 
     Parameters
     ----------
-    accel : array_like, shape (..., 3), g_n (or the unit of ``g``)
-    g : float
+    accel : array_like, shape (..., 3), g_n (or the unit of ``gravity_g``)
+    gravity_g : float
         Nominal gravity in the unit of ``accel``.
     """
     a = _as_vectors(accel)
-    u = -a[..., 0] / a.dtype.type(g)
+    u = -a[..., 0] / a.dtype.type(gravity_g)
     with np.errstate(invalid="ignore"):
         return np.arcsin(u)  # NaN outside [-1, 1]
 
@@ -245,7 +247,7 @@ def tilt(
     *,
     pitch_formula: PitchFormula = "atan2",
     roll_formula: RollFormula = "atan2",
-    g: float = 1.0,
+    gravity_g: float = 1.0,
     mu: float = DEFAULT_MU,
     near_singular_pitch_rad: float = NEAR_SINGULAR_PITCH_RAD,
     workers: int | None = None,
@@ -255,10 +257,10 @@ def tilt(
 
     Parameters
     ----------
-    accel : array_like, shape (..., 3), g_n (or the unit of ``g``)
+    accel : array_like, shape (..., 3), g_n (or the unit of ``gravity_g``)
     pitch_formula : {"atan2", "asin"}
     roll_formula : {"atan2", "regularized"}
-    g : float
+    gravity_g : float
         Nominal gravity, used by the asin formula only.
     mu : float
         Regularisation of the "regularized" roll.
@@ -298,7 +300,7 @@ def tilt(
     kw: dict[str, Any] = dict(
         pitch_formula=pitch_formula,
         roll_formula=roll_formula,
-        g=g,
+        gravity_g=gravity_g,
         mu=mu,
         near_singular_pitch_rad=near_singular_pitch_rad,
     )
@@ -357,7 +359,7 @@ def _tilt_compiled(
         dt.itemsize,
         kw["pitch_formula"] == "asin",
         kw["roll_formula"] == "regularized",
-        float(kw["g"]),
+        float(kw["gravity_g"]),
         float(kw["mu"]),
         _near_threshold(float(kw["near_singular_pitch_rad"]), dt),
         workers,
@@ -383,7 +385,7 @@ def _tilt_reference(
     *,
     pitch_formula: PitchFormula,
     roll_formula: RollFormula,
-    g: float,
+    gravity_g: float,
     mu: float,
     near_singular_pitch_rad: float,
 ) -> TiltResult:
@@ -392,7 +394,7 @@ def _tilt_reference(
     if pitch_formula == "atan2":
         pitch = pitch_atan2(a)
     elif pitch_formula == "asin":
-        pitch = pitch_asin(a, g=g)
+        pitch = pitch_asin(a, gravity_g=gravity_g)
     else:
         raise ValueError(f"unknown pitch formula {pitch_formula!r}; use 'atan2' or 'asin'")
     if roll_formula == "atan2":
@@ -571,7 +573,7 @@ def _unit(shape: tuple[int, ...], axis: int, value: float = 1.0) -> NDArray[np.f
 
 
 def pitch_derivatives(
-    accel: ArrayLike, *, formula: PitchFormula = "atan2", g: float = 1.0
+    accel: ArrayLike, *, formula: PitchFormula = "atan2", gravity_g: float = 1.0
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Pitch, its gradient d theta / d a (rad per g) and Hessian (rad per g^2).
 
@@ -586,12 +588,12 @@ def pitch_derivatives(
     a = np.asarray(_as_vectors(accel), dtype=np.float64)
     shape = a.shape[:-1]
     if formula == "asin":
-        u = -a[..., 0] / g
+        u = -a[..., 0] / gravity_g
         with np.errstate(invalid="ignore", divide="ignore"):
             c = np.sqrt(1.0 - u * u)
-            grad = _unit(shape, 0) * (-1.0 / (g * c))[..., None]
+            grad = _unit(shape, 0) * (-1.0 / (gravity_g * c))[..., None]
             hess = np.zeros(shape + (3, 3))
-            hess[..., 0, 0] = u / (g * g * c**3)
+            hess[..., 0, 0] = u / (gravity_g * gravity_g * c**3)
             theta = np.arcsin(u)
         return theta, grad, hess
     if formula == "atan2":
@@ -634,7 +636,7 @@ Hess6 = dict[tuple[int, int], F64]
 
 
 def pitch_derivative_components(
-    x: F64, y: F64, z: F64, *, formula: PitchFormula = "atan2", g: float = 1.0
+    x: F64, y: F64, z: F64, *, formula: PitchFormula = "atan2", gravity_g: float = 1.0
 ) -> tuple[F64, Grad3, Hess6]:
     """Pitch, gradient and Hessian of :func:`pitch_derivatives` in closed form, per component.
 
@@ -657,10 +659,14 @@ def pitch_derivative_components(
     hessian : dict of (i, j) -> array, i <= j, rad/g^2
     """
     if formula == "asin":
-        u = -x / g
+        u = -x / gravity_g
         c = np.sqrt(1.0 - u * u)
         theta_asin: F64 = np.arcsin(u)
-        return theta_asin, (-1.0 / (g * c), None, None), {(0, 0): u / (g * g * c**3)}
+        return (
+            theta_asin,
+            (-1.0 / (gravity_g * c), None, None),
+            {(0, 0): u / (gravity_g * gravity_g * c**3)},
+        )
     if formula != "atan2":
         raise ValueError(f"unknown pitch formula {formula!r}; use 'atan2' or 'asin'")
     rho2 = y * y + z * z

@@ -139,11 +139,11 @@ def _quad(u: Array, s: Array, v: Array) -> Array:
     return out
 
 
-def _paper(th: Array, ga: Array, error: AccelErrorSource, g: float) -> TiltErrorStats:
-    a = gravity_body(th, ga, g=g)
+def _paper(th: Array, ga: Array, error: AccelErrorSource, gravity_g: float) -> TiltErrorStats:
+    a = gravity_body(th, ga, gravity_g=gravity_g)
     mu = error.mean_reading(a) - a
     sigma = np.sqrt(np.diagonal(_covariance(error, a), axis1=-2, axis2=-1))
-    gc = g * np.cos(th)
+    gc = gravity_g * np.cos(th)
     with np.errstate(divide="ignore", invalid="ignore"):
         pitch_mean = mu[..., 0] / gc  # Eq. (7)
         roll_mean = (-np.cos(ga) * mu[..., 1] + np.sin(ga) * mu[..., 2]) / gc  # Eq. (8)
@@ -168,14 +168,14 @@ def _linear_reference(
     th: Array,
     ga: Array,
     error: AccelErrorSource,
-    g: float,
+    gravity_g: float,
     pitch_formula: PitchFormula,
     roll_formula: RollFormula,
 ) -> TiltErrorStats:
-    a = gravity_body(th, ga, g=g)
+    a = gravity_body(th, ga, gravity_g=gravity_g)
     mu = error.mean_reading(a) - a
     cov = _covariance(error, a)
-    _, jp, _ = pitch_derivatives(a, formula=pitch_formula, g=g)
+    _, jp, _ = pitch_derivatives(a, formula=pitch_formula, gravity_g=gravity_g)
     _, jr, _ = roll_derivatives(a, formula=roll_formula)
     return _first_order_singularity(
         TiltErrorStats(
@@ -194,14 +194,14 @@ def _exact_reference(
     th: Array,
     ga: Array,
     error: AccelErrorSource,
-    g: float,
+    gravity_g: float,
     pitch_formula: PitchFormula,
     roll_formula: RollFormula,
 ) -> TiltErrorStats:
-    a = gravity_body(th, ga, g=g)
+    a = gravity_body(th, ga, gravity_g=gravity_g)
     m = np.asarray(error.mean_reading(a), dtype=np.float64)
     cov = _covariance(error, a)
-    p_m, jp, hp = pitch_derivatives(m, formula=pitch_formula, g=g)
+    p_m, jp, hp = pitch_derivatives(m, formula=pitch_formula, gravity_g=gravity_g)
     r_m, jr, hr = roll_derivatives(m, formula=roll_formula)
     hps = hp @ cov
     hrs = hr @ cov
@@ -303,10 +303,10 @@ def _trace(hw: dict[tuple[int, int], Array], like: Array) -> Array:
 
 
 def _derivatives(
-    m: Array, g: float, pitch_formula: PitchFormula
+    m: Array, gravity_g: float, pitch_formula: PitchFormula
 ) -> tuple[Array, Grad3, Hess6, Array, Grad3, Hess6]:
     x, y, z = (np.ascontiguousarray(m[:, i]) for i in range(3))
-    p, jp, hp = pitch_derivative_components(x, y, z, formula=pitch_formula, g=g)
+    p, jp, hp = pitch_derivative_components(x, y, z, formula=pitch_formula, gravity_g=gravity_g)
     r, jr, hr = roll_atan2_derivative_components(y, z)
     return p, jp, hp, r, jr, hr
 
@@ -315,7 +315,7 @@ def _analytic_block(
     th: Array,
     ga: Array,
     error: AccelErrorSource,
-    g: float,
+    gravity_g: float,
     pitch_formula: PitchFormula,
     roll_formula: RollFormula,
     exact: bool,
@@ -328,17 +328,17 @@ def _analytic_block(
     the generic (..., 3, 3) products of the reference; points where any output is not
     finite (singular attitudes, asin out of its domain) are recomputed by the reference so
     that NaN and inf stay where it puts them."""
-    a = gravity_body(th, ga, g=g)
+    a = gravity_body(th, ga, gravity_g=gravity_g)
     cov = np.asarray(error.noise_covariance(a), dtype=np.float64)
     reference = _exact_reference if exact else _linear_reference
     if cov.shape != (3, 3) or roll_formula != "atan2":
-        _store(reference(th, ga, error, g, pitch_formula, roll_formula), out, slice(None))
+        _store(reference(th, ga, error, gravity_g, pitch_formula, roll_formula), out, slice(None))
         return
     chol = _factor(cov)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         if exact:
             m = np.asarray(error.mean_reading(a), dtype=np.float64)
-            p_m, jp, hp, r_m, jr, hr = _derivatives(m, g, pitch_formula)
+            p_m, jp, hp, r_m, jr, hr = _derivatives(m, gravity_g, pitch_formula)
             jpw, hpw = _whiten(jp, hp, chol)
             jrw, hrw = _whiten(jr, hr, chol)
             out[0] = p_m - th + 0.5 * _trace(hpw, th)
@@ -348,7 +348,7 @@ def _analytic_block(
             out[4] = _dot(jpw, jrw, th) + 0.5 * _frobenius(hpw, hrw, th)
         else:
             mu = np.asarray(error.mean_reading(a), dtype=np.float64) - a
-            _, jp, _, _, jr, _ = _derivatives(a, g, pitch_formula)
+            _, jp, _, _, jr, _ = _derivatives(a, gravity_g, pitch_formula)
             jpw, _ = _whiten(jp, {}, chol)
             jrw, _ = _whiten(jr, {}, chol)
             mu3: list[Array | None] = [mu[:, i] for i in range(3)]
@@ -359,7 +359,7 @@ def _analytic_block(
             out[4] = _dot(jpw, jrw, th)
     bad: NDArray[np.bool_] = np.asarray(~np.isfinite(out).all(axis=0))
     if np.any(bad):
-        _store(reference(th[bad], ga[bad], error, g, pitch_formula, roll_formula), out, bad)
+        _store(reference(th[bad], ga[bad], error, gravity_g, pitch_formula, roll_formula), out, bad)
 
 
 def _separable(th: Array, ga: Array) -> tuple[Array, Array, bool] | None:
@@ -390,7 +390,7 @@ def _gaussian_moments(
     bias: Array,
     *,
     exact: bool,
-    g: float,
+    gravity_g: float,
     pitch_formula: PitchFormula,
 ) -> tuple[Array, Array, Array, Array | None, Array, Array, Array | None]:
     """Closed forms for independent Gaussian noise, Sigma = diag(var) (g^2), at the point
@@ -442,14 +442,14 @@ def _gaussian_moments(
         corr_r = (bias[1] * z - bias[2] * y) * k
 
     if pitch_formula == "asin":  # depends on x alone: on a grid, one value per row
-        u = -x / g
+        u = -x / gravity_g
         c = np.sqrt(1.0 - u * u)
         pitch = np.arcsin(u)
-        jx = -1.0 / (g * c)
+        jx = -1.0 / (gravity_g * c)
         var_p = vx * jx * jx
         cov: Array | None = None  # independent axes: pitch (x) and roll (y, z) share none
         if exact:
-            hxx = u / (g * g * c**3)
+            hxx = u / (gravity_g * gravity_g * c**3)
             var_p = var_p + 0.5 * (vx * vx) * (hxx * hxx)
             corr_p = 0.5 * vx * hxx
         else:
@@ -510,7 +510,7 @@ def _gaussian_block(
     ay: Array,
     az: Array,
     error: GaussianAccelError,
-    g: float,
+    gravity_g: float,
     pitch_formula: PitchFormula,
     exact: bool,
     out: Array,
@@ -529,7 +529,7 @@ def _gaussian_block(
         else:
             x, y, z = ax, ay, az
         p, r, corr_p, corr_r, var_p, var_r, cov = _gaussian_moments(
-            x, y, z, var, bias, exact=exact, g=g, pitch_formula=pitch_formula
+            x, y, z, var, bias, exact=exact, gravity_g=gravity_g, pitch_formula=pitch_formula
         )
         if exact:
             np.subtract(p, th, out=out[0])
@@ -555,7 +555,7 @@ def _gaussian_block(
         if bad.any():
             thb, gab = np.broadcast_arrays(th, ga)
             reference = _exact_reference if exact else _linear_reference
-            res = reference(thb[bad], gab[bad], error, g, pitch_formula, "atan2")
+            res = reference(thb[bad], gab[bad], error, gravity_g, pitch_formula, "atan2")
             for i, name in enumerate(_STAT_NAMES):
                 out[i][bad] = getattr(res, name)
 
@@ -567,7 +567,7 @@ def _analytic_gaussian(
     th: Array,
     ga: Array,
     error: GaussianAccelError,
-    g: float,
+    gravity_g: float,
     pitch_formula: PitchFormula,
     exact: bool,
     workers: int,
@@ -585,15 +585,15 @@ def _analytic_gaussian(
 
         def rows_body(s: int, e: int) -> None:
             with np.errstate(**caller_err):
-                ct = g * ct_all[s:e, None]  # gravity_body: g cos(theta) sin(gamma) ...
+                ct = gravity_g * ct_all[s:e, None]  # gravity_body: g cos(theta) sin(gamma) ...
                 _gaussian_block(
                     rows[s:e, None],
                     cols[None, :],
-                    -g * st_all[s:e, None],
+                    -gravity_g * st_all[s:e, None],
                     ct * sg,
                     ct * cg,
                     error,
-                    g,
+                    gravity_g,
                     pitch_formula,
                     exact,
                     grid[:, s:e, :],
@@ -606,7 +606,7 @@ def _analytic_gaussian(
 
     def body(s: int, e: int) -> None:
         with np.errstate(**caller_err):
-            a = gravity_body(th1[s:e], ga1[s:e], g=g)
+            a = gravity_body(th1[s:e], ga1[s:e], gravity_g=gravity_g)
             _gaussian_block(
                 th1[s:e],
                 ga1[s:e],
@@ -614,7 +614,7 @@ def _analytic_gaussian(
                 a[:, 1],
                 a[:, 2],
                 error,
-                g,
+                gravity_g,
                 pitch_formula,
                 exact,
                 flat[:, s:e],
@@ -634,7 +634,7 @@ def _analytic(
     th: Array,
     ga: Array,
     error: AccelErrorSource,
-    g: float,
+    gravity_g: float,
     pitch_formula: PitchFormula,
     roll_formula: RollFormula,
     exact: bool,
@@ -665,7 +665,7 @@ def _analytic(
         and roll_formula == "atan2"
         and np.count_nonzero(cov - np.diag(np.diagonal(cov))) == 0
     ):
-        _analytic_gaussian(th, ga, gauss, g, pitch_formula, exact, n_workers, out)
+        _analytic_gaussian(th, ga, gauss, gravity_g, pitch_formula, exact, n_workers, out)
     else:
         th1, ga1 = th.reshape(-1), ga.reshape(-1)
         flat = out.reshape(5, -1)
@@ -674,7 +674,14 @@ def _analytic(
         def body(s: int, e: int) -> None:
             with np.errstate(**caller_err):
                 _analytic_block(
-                    th1[s:e], ga1[s:e], error, g, pitch_formula, roll_formula, exact, flat[:, s:e]
+                    th1[s:e],
+                    ga1[s:e],
+                    error,
+                    gravity_g,
+                    pitch_formula,
+                    roll_formula,
+                    exact,
+                    flat[:, s:e],
                 )
 
         for_each_span(th1.size, MAP_BLOCK_POINTS, n_workers, body)
@@ -698,7 +705,7 @@ def _mc_task(
     error: AccelErrorSource,
     draws: int,
     rng: np.random.Generator,
-    g: float,
+    gravity_g: float,
     pitch_formula: PitchFormula,
     roll_formula: RollFormula,
 ) -> tuple[Array, ...]:
@@ -707,7 +714,7 @@ def _mc_task(
     The plain numpy version (reference of :func:`_mc_sums`), with 64 k-sample tasks."""
     a = np.broadcast_to(a_true, (draws,) + a_true.shape)
     reading = error.sample(a, rng)
-    res = tilt(reading, pitch_formula=pitch_formula, roll_formula=roll_formula, g=g)
+    res = tilt(reading, pitch_formula=pitch_formula, roll_formula=roll_formula, gravity_g=gravity_g)
     dp = res.pitch - th - shift_p
     dr = wrap_angle(res.roll - ga - shift_r)
     ok = np.isfinite(dp) & np.isfinite(dr)
@@ -731,7 +738,7 @@ def _monte_carlo_reference(
     th: Array,
     ga: Array,
     error: AccelErrorSource,
-    g: float,
+    gravity_g: float,
     pitch_formula: PitchFormula,
     roll_formula: RollFormula,
     samples: int,
@@ -742,9 +749,14 @@ def _monte_carlo_reference(
         raise ValueError(f"Monte Carlo needs at least 2 samples per point, got {samples}")
     shape = th.shape
     th1, ga1 = th.reshape(-1), ga.reshape(-1)
-    a = gravity_body(th1, ga1, g=g)
+    a = gravity_body(th1, ga1, gravity_g=gravity_g)
     # Shift the sums by the deterministic error so that they stay well conditioned.
-    det = tilt(error.mean_reading(a), pitch_formula=pitch_formula, roll_formula=roll_formula, g=g)
+    det = tilt(
+        error.mean_reading(a),
+        pitch_formula=pitch_formula,
+        roll_formula=roll_formula,
+        gravity_g=gravity_g,
+    )
     shift_p = np.nan_to_num(det.pitch - th1)
     shift_r = np.nan_to_num(wrap_angle(det.roll - ga1))
 
@@ -771,7 +783,7 @@ def _monte_carlo_reference(
             error,
             d1 - d0,
             gens[i],
-            g,
+            gravity_g,
             pitch_formula,
             roll_formula,
         )
@@ -809,7 +821,7 @@ def _mc_sums(
     az: Array,
     c_p: Array,
     c_r: Array,
-    g: float,
+    gravity_g: float,
     pitch_formula: PitchFormula,
     roll_formula: RollFormula,
     mu: float,
@@ -836,7 +848,7 @@ def _mc_sums(
     np.add(r2, t, out=r2)
     finite = bool(np.isfinite(nx.max()) and np.isfinite(nx.min()) and np.isfinite(r2.max()))
     if pitch_formula == "asin":
-        np.divide(nx, g, out=t)
+        np.divide(nx, gravity_g, out=t)
         np.arcsin(t, out=dp)
     else:
         np.sqrt(r2, out=t)
@@ -907,7 +919,7 @@ def _monte_carlo(
     th: Array,
     ga: Array,
     error: AccelErrorSource,
-    g: float,
+    gravity_g: float,
     pitch_formula: PitchFormula,
     roll_formula: RollFormula,
     samples: int,
@@ -930,10 +942,10 @@ def _monte_carlo(
         raise ValueError(f"Monte Carlo needs at least 2 samples per point, got {samples}")
     shape = th.shape
     th1, ga1 = np.ravel(th), np.ravel(ga)
-    a = gravity_body(th1, ga1, g=g)
+    a = gravity_body(th1, ga1, gravity_g=gravity_g)
     mean = np.asarray(error.mean_reading(a), dtype=np.float64)
     # Shift the sums by the deterministic error so that they stay well conditioned.
-    det = tilt(mean, pitch_formula=pitch_formula, roll_formula=roll_formula, g=g)
+    det = tilt(mean, pitch_formula=pitch_formula, roll_formula=roll_formula, gravity_g=gravity_g)
     shift_p = np.nan_to_num(det.pitch - th1)
     shift_r = np.nan_to_num(wrap_angle(det.roll - ga1))
     c_p = th1 + shift_p
@@ -945,7 +957,7 @@ def _monte_carlo(
     mod = _kernels.ext() if gaussian else None
     if mod is not None and chol is not None:
         return _monte_carlo_compiled(
-            mod, mean, chol, c_p, c_r, shift_p, shift_r, shape, g, pitch_formula,
+            mod, mean, chol, c_p, c_r, shift_p, shift_r, shape, gravity_g, pitch_formula,
             roll_formula, samples, rng, workers, mu,
         )  # fmt: skip
 
@@ -1012,7 +1024,7 @@ def _monte_carlo(
                     az,
                     c_p[p0:p1, None],
                     c_r[p0:p1, None],
-                    g,
+                    gravity_g,
                     pitch_formula,
                     roll_formula,
                     mu,
@@ -1037,7 +1049,7 @@ def _monte_carlo_compiled(
     shift_p: Array,
     shift_r: Array,
     shape: tuple[int, ...],
-    g: float,
+    gravity_g: float,
     pitch_formula: PitchFormula,
     roll_formula: RollFormula,
     samples: int,
@@ -1069,7 +1081,7 @@ def _monte_carlo_compiled(
         int(key[1]),
         pitch_formula == "asin",
         roll_formula == "regularized",
-        float(g),
+        float(gravity_g),
         float(mu),
         resolve_workers(workers),
     )

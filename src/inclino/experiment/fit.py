@@ -190,14 +190,14 @@ def _unpack(p: Array) -> tuple[Array, Array, Array, float, float]:
 
 def _mean_reading(p: Array, pitch: Array, roll: Array, gravity_g: float) -> Array:
     bias, scale, mis, dth, dga = _unpack(p)
-    g = gravity_body(pitch + dth, roll + dga, g=gravity_g)
+    g = gravity_body(pitch + dth, roll + dga, gravity_g=gravity_g)
     return g @ (np.eye(3) + np.diag(scale) + mis).T + bias
 
 
 def _angles(
     a: Array, pitch_formula: str, roll_formula: str, gravity_g: float
 ) -> tuple[Array, Array]:
-    p = pitch_asin(a, g=gravity_g) if pitch_formula == "asin" else pitch_atan2(a)
+    p = pitch_asin(a, gravity_g=gravity_g) if pitch_formula == "asin" else pitch_atan2(a)
     r = roll_regularized(a) if roll_formula == "regularized" else roll_atan2(a)
     return np.asarray(p, dtype=np.float64), np.asarray(r, dtype=np.float64)
 

@@ -311,7 +311,7 @@ def reference_blocks(config: FirmwareConfig, counts: ArrayLike) -> BlockResults:
     m = config.calibration.matrix.astype(np.float64)
     raw_g = (c.mean(axis=1) - z) / s
     mean_g = config.calibration.apply(raw_g)
-    t = tilt(mean_g, pitch_formula=config.pitch_formula, g=config.gravity_g)
+    t = tilt(mean_g, pitch_formula=config.pitch_formula, gravity_g=config.gravity_g)
     flags = t.flags.copy()
     sat = np.any((c <= config.min_counts) | (c >= config.max_counts), axis=(1, 2))
     flags[sat] |= np.uint8(TiltFlag.SATURATED)
@@ -321,7 +321,9 @@ def reference_blocks(config: FirmwareConfig, counts: ArrayLike) -> BlockResults:
         a_mat = m / s[None, :]
         cov_g = a_mat @ cov_c @ a_mat.T / n
         with np.errstate(invalid="ignore", divide="ignore"):
-            _, jp, _ = pitch_derivatives(mean_g, formula=config.pitch_formula, g=config.gravity_g)
+            _, jp, _ = pitch_derivatives(
+                mean_g, formula=config.pitch_formula, gravity_g=config.gravity_g
+            )
             _, jr, _ = roll_derivatives(mean_g)
             sp = np.sqrt(np.einsum("bi,bij,bj->b", jp, cov_g, jp))
             sr = np.sqrt(np.einsum("bi,bij,bj->b", jr, cov_g, jr))

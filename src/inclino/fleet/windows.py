@@ -315,7 +315,7 @@ def window_tilt(
     model = None if sensor is None else resolve_sensor(sensor, rate_hz)
     noise = WindowNoise.none() if model is None else WindowNoise.from_sensor(model, rate_hz)
     to_g = _to_g(calibration)
-    g_asin = 1.0 if calibration is None else calibration.gravity * to_g
+    gravity_g = 1.0 if calibration is None else calibration.gravity * to_g
     cal_error = None if calibration is None else CalibratedAccelError(calibration)
     temp_res = np.broadcast_to(np.asarray(temperature_residual_g, dtype=np.float64), (3,))
     rows = {
@@ -326,7 +326,7 @@ def window_tilt(
         "saturated": sums.saturated,
     }
     table = _angles_mod.window_angles(
-        rows, noise, rate_hz, cal_error, calibration, temp_res, "atan2", g_asin, have_temp
+        rows, noise, rate_hz, cal_error, calibration, temp_res, "atan2", gravity_g, have_temp
     )
     cols: dict[str, NDArray[Any]] = dict(table.columns())
     nf = np.maximum(sums.n, 1).astype(np.float64)[:, None]
