@@ -24,6 +24,7 @@ from pathlib import Path
 
 from ..calibration import CalibrationResult
 from ..errors import InputError
+from ..io.text import read_utf8_text
 from ..sensor import load_sensor
 
 __all__ = ["DeviceSpec", "find_devices", "load_device_models", "read_manifest"]
@@ -83,11 +84,10 @@ def find_devices(root: str | Path) -> list[DeviceSpec]:
 def read_manifest(path: str | Path) -> list[DeviceSpec]:
     """The devices named by a ``fleet.toml`` manifest (module docstring)."""
     p = Path(path)
+    text = read_utf8_text(p, what="the manifest", hint="save the manifest as UTF-8")
     try:
-        data = tomllib.loads(p.read_bytes().decode("utf-8"))
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read the manifest ({exc.strerror})") from None
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{p}: not a valid TOML manifest ({exc})") from None
     devices = data.get("devices")
     if not isinstance(devices, dict) or not devices:

@@ -1,5 +1,6 @@
 """Files in and out: recordings, JSON, and the one output guard every writer goes through.
 
+- ``text.py``: every text file read as UTF-8, else a one-line error naming the byte.
 - ``recording.py``: the recording format (CSV or Parquet, docs/data-format.md), read whole or
   in chunks, and written.
 - ``jsonio.py``: JSON that is always valid (non-finite numbers become ``null``).
