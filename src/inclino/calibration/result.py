@@ -36,6 +36,7 @@ from .._parallel import available_cores
 from ..errors import InputError
 from ..io.atomic import write_text_atomic
 from ..io.jsonio import whole_count
+from ..io.text import read_utf8_text
 from ..units import G_N_MPS2
 
 __all__ = [
@@ -496,15 +497,11 @@ class CalibrationResult:
     @classmethod
     def load(cls, path: str | Path) -> CalibrationResult:
         p = Path(path)
-        try:
-            text = p.read_bytes().decode("utf-8-sig")
-        except OSError as exc:
-            raise InputError(f"cannot read calibration {p}: {exc.strerror or exc}") from None
-        except UnicodeDecodeError as exc:
-            raise InputError(
-                f"{p}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset "
-                f"{exc.start}): is it a calibration JSON written by inclino calibrate?"
-            ) from None
+        text = read_utf8_text(
+            p,
+            what="calibration",
+            hint="is it a calibration JSON written by inclino calibrate?",
+        )
         try:
             return cls.from_json(text)
         except InputError as exc:

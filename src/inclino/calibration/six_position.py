@@ -47,6 +47,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
+from ..io.text import read_utf8_text
 from .result import UNITS_IN, CalibrationResult, default_gravity, default_unit_out
 from .static import detect_static
 
@@ -119,15 +120,9 @@ def read_section_file(
         or a bad bound: the message names the file and the section.
     """
     p = Path(path)
+    text = read_utf8_text(p, what="sections", hint="give a JSON file")
     try:
-        data: Any = json.loads(p.read_bytes().decode("utf-8-sig"))
-    except OSError as exc:
-        raise InputError(f"cannot read sections {p}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(
-            f"sections {p} is not UTF-8 text (byte {exc.object[exc.start]:#04x} "
-            f"at offset {exc.start}): give a JSON file"
-        ) from None
+        data: Any = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"sections {p} is not valid JSON: {exc}") from None
     except RecursionError:

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
+from ..io.text import read_utf8_text
 
 __all__ = [
     "DEFAULT_SAMPLE_RATE_HZ",
@@ -224,15 +225,10 @@ def load_protocol(
     meta: dict[str, str] = {}
     header: list[str] | None = None
     rows: list[tuple[int, list[str]]] = []
-    try:
-        text = p.read_bytes().decode("utf-8-sig")  # a byte-order mark is not a header
-    except UnicodeDecodeError as exc:
-        raise InputError(
-            f"{p.name}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at "
-            f"offset {exc.start}): save the protocol as UTF-8 CSV"
-        ) from None
-    except OSError as exc:
-        raise InputError(f"{p.name}: cannot read the protocol ({exc.strerror or exc})") from None
+    # a byte-order mark is not a header: read_utf8_text drops it
+    text = read_utf8_text(
+        p, what="the protocol", hint="save the protocol as UTF-8 CSV", label=p.name
+    )
     for line_no, line in enumerate(text.splitlines(), start=1):
         s = line.strip()
         if not s:

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
+from ..io.text import read_utf8_text
 from ..units import G_N_MPS2
 from .frame import crc16_ccitt
 
@@ -309,15 +310,7 @@ def load_firmware_calibration(
     Validated by :class:`inclino.calibration.CalibrationResult` first (its one-line errors).
     """
     p = Path(path)
-    try:
-        text = p.read_bytes().decode("utf-8-sig")
-    except OSError as exc:
-        raise InputError(f"cannot read calibration {p}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(
-            f"{p}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset "
-            f"{exc.start}): is it a calibration JSON?"
-        ) from None
+    text = read_utf8_text(p, what="calibration", hint="is it a calibration JSON?")
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:

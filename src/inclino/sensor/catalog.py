@@ -34,6 +34,7 @@ from types import MappingProxyType
 from typing import Any, Literal
 
 from ..errors import InputError
+from ..io.text import read_utf8_text
 
 __all__ = [
     "BUDGET_FIGURES",
@@ -618,15 +619,7 @@ def load_catalog(path: str | Path | None = None) -> Catalog:
         text = resource.read_text(encoding="utf-8")
     else:
         source = str(path)
-        try:
-            text = Path(path).read_bytes().decode("utf-8")
-        except OSError as exc:
-            raise InputError(f"cannot read catalog {source}: {exc.strerror or exc}") from None
-        except UnicodeDecodeError as exc:
-            raise InputError(
-                f"{source}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at "
-                f"offset {exc.start}): save the catalog as UTF-8"
-            ) from None
+        text = read_utf8_text(path, what="catalog", hint="save the catalog as UTF-8", label=source)
     try:
         data = tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as exc:

@@ -34,6 +34,7 @@ from typing import Any
 from ..errors import InputError
 from ..io.atomic import write_text_atomic
 from ..io.jsonio import whole_count
+from ..io.text import read_utf8_text
 from .model import SensorModel
 
 __all__ = [
@@ -187,15 +188,9 @@ def load_sensor(name_or_path: str | Path, **part_options: Any) -> SensorModel:
     """
     p = Path(name_or_path)
     if str(name_or_path).lower().endswith(".toml") or p.is_file():
-        try:
-            text = p.read_bytes().decode("utf-8")
-        except OSError as exc:
-            raise InputError(f"{p}: cannot read the sensor-model file ({exc.strerror})") from None
-        except UnicodeDecodeError as exc:
-            raise InputError(
-                f"{p}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset "
-                f"{exc.start}): save the sensor-model file as UTF-8"
-            ) from None
+        text = read_utf8_text(
+            p, what="the sensor-model file", hint="save the sensor-model file as UTF-8"
+        )
         model = sensor_from_toml(text, source=str(p))
         if part_options:
             try:
