@@ -122,7 +122,7 @@ def run_tilt(ctx: Context) -> Iterator[Record]:
             f"(all threads) {n / cpu_s / 1e6:.1f} M",
             "inclino into reused outputs (out=)": f"{rate['inclino_out'] / 1e6:.1f} M/s "
             "(no fresh pages)",
-            "max |pitch - numpy|, |roll - numpy|": f"{np.max(np.abs(res.pitch - p_np)):.1e}, {np.max(np.abs(res.roll - r_np)):.1e}"
+            "max |pitch - numpy|, |roll - numpy|": f"{np.max(np.abs(res.pitch_rad - p_np)):.1e}, {np.max(np.abs(res.roll_rad - r_np)):.1e}"
             " rad",
             "memory bound": f"copy of {a.nbytes / 1e6:.0f} MB: 1 thread "
             f"{rate['copy'] / 1e6:.0f} M/s, {cores} threads "
@@ -130,7 +130,9 @@ def run_tilt(ctx: Context) -> Iterator[Record]:
         }
         if Tilt is not None:
             t_ahrs = Tilt(acc=a64, representation="angles")
-            extra["max |pitch - ahrs|"] = f"{np.max(np.abs(res.pitch - t_ahrs.Q[:, 1])):.1e} rad"
+            extra["max |pitch - ahrs|"] = (
+                f"{np.max(np.abs(res.pitch_rad - t_ahrs.Q[:, 1])):.1e} rad"
+            )
         ahrs_ratio = rate["inclino"] / rate["ahrs"] if "ahrs" in rate else None
         bound = max(rate["copy"], rate["copy_threads"])
         fresh_b, given_b = rate["inclino"] / bound, rate["inclino_out"] / bound
@@ -217,7 +219,7 @@ def run_error_map(ctx: Context) -> Iterator[Record]:
         fast = propagate(th[sub, None], ga[None, :], PAPER, method=method)
         dev = max(
             float(np.nanmax(np.abs(getattr(fast, k) - getattr(ref, k))))
-            for k in ("pitch_mean", "pitch_std", "roll_mean", "roll_std")
+            for k in ("pitch_mean_rad", "pitch_std_rad", "roll_mean_rad", "roll_std_rad")
         )
         yield {
             "name": f"error map {method} ({th.size} x {ga.size})",

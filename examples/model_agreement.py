@@ -30,14 +30,14 @@ def main() -> None:
         mc = inclino.propagate(
             th, 0.0, error, method="monte-carlo", pitch_formula=formula, samples=SAMPLES, rng=7
         )
-        assert mc.pitch_mean_se is not None and mc.pitch_std_se is not None
+        assert mc.pitch_mean_se_rad is not None and mc.pitch_std_se_rad is not None
         for i, p in enumerate(pitch_deg):
-            z_mean = (ex.pitch_mean[i] - mc.pitch_mean[i]) / mc.pitch_mean_se[i]
-            z_std = (ex.pitch_std[i] - mc.pitch_std[i]) / mc.pitch_std_se[i]
+            z_mean = (ex.pitch_mean_rad[i] - mc.pitch_mean_rad[i]) / mc.pitch_mean_se_rad[i]
+            z_std = (ex.pitch_std_rad[i] - mc.pitch_std_rad[i]) / mc.pitch_std_se_rad[i]
             print(
-                f"{formula:7s} {p:5.0f}  {d(lin.pitch_mean[i]):+8.4f} {d(ex.pitch_mean[i]):+8.4f}"
-                f" {d(mc.pitch_mean[i]):+8.4f} {d(mc.pitch_mean_se[i]):7.5f}"
-                f"  {d(lin.pitch_std[i]):7.4f} {d(ex.pitch_std[i]):7.4f} {d(mc.pitch_std[i]):7.4f}"
+                f"{formula:7s} {p:5.0f}  {d(lin.pitch_mean_rad[i]):+8.4f} {d(ex.pitch_mean_rad[i]):+8.4f}"
+                f" {d(mc.pitch_mean_rad[i]):+8.4f} {d(mc.pitch_mean_se_rad[i]):7.5f}"
+                f"  {d(lin.pitch_std_rad[i]):7.4f} {d(ex.pitch_std_rad[i]):7.4f} {d(mc.pitch_std_rad[i]):7.4f}"
                 f"  {z_mean:+6.2f} {z_std:+6.2f}"
             )
 

@@ -218,8 +218,8 @@ def tilt_vectors(rng: np.random.Generator) -> list[str]:
         a64 = a32.astype(np.float64)
         t = tilt(a64, pitch_formula=formula, gravity_g=float(g32))
         p_exact, r_exact = tilt_exact_deg([_mp(x) for x in a64], a64, formula, float(g32))
-        pitch_deg = _agree("pitch", p_exact, float(np.rad2deg(t.pitch)))
-        roll_deg = _agree("roll", r_exact, float(np.rad2deg(t.roll)))
+        pitch_deg = _agree("pitch", p_exact, float(np.rad2deg(t.pitch_rad)))
+        roll_deg = _agree("roll", r_exact, float(np.rad2deg(t.roll_rad)))
         tol, note = TOL_DEG, ""
         # NEAR_SINGULAR is judged against cos(89 deg): keep clear of the threshold, where
         # float32 and float64 may disagree on the flag

@@ -152,8 +152,8 @@ def test_the_calibration_term_is_the_propagated_calibration_covariance() -> None
     rows = tilt_recording(np.tile(raw, (10, 1)), rate_hz=1.0, calibration=cal)
     stats = propagate(pitch, roll, residual_error_model(cal), method="linear")
     np.testing.assert_allclose(rows.pitch_deg, 35.0, atol=1e-9)
-    np.testing.assert_allclose(rows.pitch_sigma_deg, np.rad2deg(stats.pitch_std), rtol=1e-6)
-    np.testing.assert_allclose(rows.roll_sigma_deg, np.rad2deg(stats.roll_std), rtol=1e-6)
+    np.testing.assert_allclose(rows.pitch_sigma_deg, np.rad2deg(stats.pitch_std_rad), rtol=1e-6)
+    np.testing.assert_allclose(rows.roll_sigma_deg, np.rad2deg(stats.roll_std_rad), rtol=1e-6)
 
 
 def test_window_noise_white_part_follows_the_bandwidth() -> None:

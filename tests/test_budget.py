@@ -67,8 +67,8 @@ def test_worst_sign_is_never_exceeded() -> None:
     for _ in range(200):
         s = gen.choice([-1.0, 1.0], size=(3, 3)) * (1 - np.eye(3))
         r = tilt(a @ (np.eye(3) + s * mag).T)
-        worst_p = max(worst_p, float(np.max(np.abs(r.pitch - th))))
-        worst_r = max(worst_r, float(np.max(np.abs(wrap_angle(r.roll - ga)))))
+        worst_p = max(worst_p, float(np.max(np.abs(r.pitch_rad - th))))
+        worst_r = max(worst_r, float(np.max(np.abs(wrap_angle(r.roll_rad - ga)))))
     mis = _term(b, "misalignment")
     assert worst_p <= mis.pitch_rad + 1e-15 and worst_r <= mis.roll_rad + 1e-15
     assert worst_p >= 0.9 * mis.pitch_rad  # random patterns come close to the worst one
@@ -95,8 +95,8 @@ def test_quantisation_bound_covers_the_staircase() -> None:
     q = m.quantizer
     assert q is not None
     r = tilt(q(a))
-    stair_p = float(np.max(np.abs(r.pitch - th)))
-    stair_r = float(np.max(np.abs(wrap_angle(r.roll - ga))))
+    stair_p = float(np.max(np.abs(r.pitch_rad - th)))
+    stair_r = float(np.max(np.abs(wrap_angle(r.roll_rad - ga))))
     qt = _term(b, "quantization")
     assert stair_p <= qt.pitch_rad and stair_r <= qt.roll_rad
     assert stair_p >= 0.5 * qt.pitch_rad  # and the bound is not loose by much
@@ -113,9 +113,11 @@ def test_noise_term_against_monte_carlo() -> None:
     mc = propagate(
         np.zeros_like(roll), roll, m, method="monte-carlo", samples=40_000, rng=9, workers=1
     )
-    i = int(np.argmax(mc.roll_std))
-    sd = mc.roll_std[i]
-    assert _term(b, "noise").roll_rad == pytest.approx(b.k * sd, abs=b.k * 4.5 * mc.roll_std_se[i])
+    i = int(np.argmax(mc.roll_std_rad))
+    sd = mc.roll_std_rad[i]
+    assert _term(b, "noise").roll_rad == pytest.approx(
+        b.k * sd, abs=b.k * 4.5 * mc.roll_std_se_rad[i]
+    )
 
 
 def test_k_sigma() -> None:

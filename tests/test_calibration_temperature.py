@@ -68,8 +68,8 @@ def tilt_error_over_temperature(cal, *, use_temperature):
         else:
             a = replace(cal, temperature=None).apply(raw, unit="g")
         res = tilt(a)
-        out_p.append(np.degrees(np.max(np.abs(res.pitch - pp))))
-        out_r.append(np.degrees(np.max(np.abs(wrap_angle(res.roll - rr)))))
+        out_p.append(np.degrees(np.max(np.abs(res.pitch_rad - pp))))
+        out_r.append(np.degrees(np.max(np.abs(wrap_angle(res.roll_rad - rr)))))
     return np.array(out_p), np.array(out_r)
 
 

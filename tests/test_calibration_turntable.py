@@ -83,8 +83,8 @@ def _curves(path, cal: CalibrationResult | None):
     rec = read_recording(path)
     a = rec.accel if cal is None else cal.apply_recording(rec)
     res = tilt(a)
-    err_p = res.pitch - np.radians(rec.ref_pitch_deg)
-    err_r = wrap_angle(res.roll - np.radians(rec.ref_roll_deg))
+    err_p = res.pitch_rad - np.radians(rec.ref_pitch_deg)
+    err_r = wrap_angle(res.roll_rad - np.radians(rec.ref_roll_deg))
     k = int(rec.position.max()) + 1
     n = np.bincount(rec.position, minlength=k)
     mean_p = np.bincount(rec.position, err_p, k) / n
@@ -111,8 +111,8 @@ def test_turntable_experiment_compensated_falls_to_the_noise_floor(tmp_path):
     model = residual_error_model(cal, noise_std_g=NOISE / np.sqrt(n.min()))
     pred = propagate(proto.pitch_rad, proto.roll_rad, model, method="linear")
     ok = np.abs(proto.pitch_rad) < np.radians(89)
-    zp = after_p[ok] / pred.pitch_std[ok]
-    zr = after_r[ok] / pred.roll_std[ok]
+    zp = after_p[ok] / pred.pitch_std_rad[ok]
+    zr = after_r[ok] / pred.roll_std_rad[ok]
     # Errors at neighbouring positions share the calibration error, so they are correlated;
     # the bound is on each position, and on the RMS z-score (1 when the model is right).
     assert np.max(np.abs(zp)) < 4.5 and np.max(np.abs(zr)) < 4.5

@@ -65,14 +65,14 @@ def test_predicted_tilt_accuracy_matches_the_scatter_of_real_calibrations():
         )
         cal = calibrate_multi_position(iv, unit="g", loss="linear", noise_std=sigma)
         res = tilt(cal.apply(raw_eval, unit="g"))
-        err_p.append(res.pitch - pp)
-        err_r.append(wrap_angle(res.roll - rr))
+        err_p.append(res.pitch_rad - pp)
+        err_r.append(wrap_angle(res.roll_rad - rr))
         last = cal
     assert last is not None
     pred = propagate(pp, rr, residual_error_model(last), method="linear")
-    ratio_p = np.std(err_p, axis=0, ddof=1) / pred.pitch_std
-    ratio_r = np.std(err_r, axis=0, ddof=1) / pred.roll_std
+    ratio_p = np.std(err_p, axis=0, ddof=1) / pred.pitch_std_rad
+    ratio_r = np.std(err_r, axis=0, ddof=1) / pred.roll_std_rad
     assert np.all(np.abs(ratio_p - 1) < 0.15), ratio_p
     assert np.all(np.abs(ratio_r - 1) < 0.15), ratio_r
     # And the calibrations are unbiased in tilt: mean error within 4 standard errors.
-    assert np.all(np.abs(np.mean(err_p, axis=0)) < 4 * pred.pitch_std / np.sqrt(seeds))
+    assert np.all(np.abs(np.mean(err_p, axis=0)) < 4 * pred.pitch_std_rad / np.sqrt(seeds))

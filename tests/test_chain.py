@@ -35,8 +35,8 @@ def _sensor(**kw: object) -> SensorModel:
 def _check_against_model(r, n_blocks: int, block_size: int) -> None:  # type: ignore[no-untyped-def]
     p = r.predicted
     for err, mean, std, live in (
-        (r.pitch_error_rad, p.pitch_mean, p.pitch_std, r.sigma_pitch_rad),
-        (r.roll_error_rad, p.roll_mean, p.roll_std, r.sigma_roll_rad),
+        (r.pitch_error_rad, p.pitch_mean_rad, p.pitch_std_rad, r.sigma_pitch_rad),
+        (r.roll_error_rad, p.roll_mean_rad, p.roll_std_rad, r.sigma_roll_rad),
     ):
         m = err.mean(axis=1)
         s = err.std(axis=1, ddof=1)
@@ -87,7 +87,7 @@ def test_calibration_in_the_core_removes_the_bias(core: FirmwareCore) -> None:
     )
     _check_against_model(r, B, N)
     # bias / (1 + s) is what the sensor adds after scaling: the residual is second order
-    assert np.all(np.abs(np.rad2deg(r.predicted.pitch_mean)) < 5e-3)
+    assert np.all(np.abs(np.rad2deg(r.predicted.pitch_mean_rad)) < 5e-3)
     assert np.all(np.abs(np.rad2deg(r.pitch_error_rad.mean(axis=1))) < 5e-3)
 
 
@@ -104,7 +104,7 @@ def test_asin_pitch_through_the_chain(core: FirmwareCore) -> None:
     )
     _check_against_model(r, 300, 32)
     # the paper's sigma / cos(theta): twice as large at 60 deg as at level
-    ratio = r.predicted.pitch_std[1] / r.predicted.pitch_std[0]
+    ratio = r.predicted.pitch_std_rad[1] / r.predicted.pitch_std_rad[0]
     assert ratio == pytest.approx(2.0, rel=1e-3)
 
 

@@ -205,7 +205,7 @@ def test_simulated_paper_experiment_reproduces_the_model(
     assert c.n_consistent >= sps.binom.ppf(1e-4, k, p_ok)
     # and the mean errors are the paper's size: 0.6875 deg at pitch 0 in the paper's sign
     i0 = int(np.argmin(np.abs(a.stats.ref_pitch_rad) + np.abs(a.stats.ref_roll_rad)))
-    assert abs(np.rad2deg(c.predicted.pitch_mean[i0]) + 0.6875) < 0.01
+    assert abs(np.rad2deg(c.predicted.pitch_mean_rad[i0]) + 0.6875) < 0.01
 
 
 def test_a_wrong_model_is_found_inconsistent(tmp_path: Path) -> None:
@@ -297,8 +297,8 @@ def test_interleaved_positions_match_a_direct_computation(tmp_path: Path) -> Non
     from inclino.tilt import tilt, wrap_angle
 
     t = tilt(a)
-    ep = t.pitch - np.deg2rad(ref_p[pos])
-    er = wrap_angle(t.roll - np.deg2rad(ref_r[pos]))
+    ep = t.pitch_rad - np.deg2rad(ref_p[pos])
+    er = wrap_angle(t.roll_rad - np.deg2rad(ref_r[pos]))
     for j in range(k):
         m = pos == j
         np.testing.assert_allclose(s.pitch_error_mean[j], ep[m].mean(), rtol=1e-10)
@@ -327,10 +327,10 @@ def test_confidence_intervals_cover_at_their_level(tmp_path: Path) -> None:
     s, pred = a.stats, a.comparison.predicted  # type: ignore[union-attr]
     tol = 4 * math.sqrt(0.95 * 0.05 / k)
     for ci, truth in (
-        (s.pitch_mean_ci, pred.pitch_mean),
-        (s.roll_mean_ci, pred.roll_mean),
-        (s.pitch_std_ci, pred.pitch_std),
-        (s.roll_std_ci, pred.roll_std),
+        (s.pitch_mean_ci, pred.pitch_mean_rad),
+        (s.roll_mean_ci, pred.roll_mean_rad),
+        (s.pitch_std_ci, pred.pitch_std_rad),
+        (s.roll_std_ci, pred.roll_std_rad),
     ):
         covered = np.mean((ci[:, 0] <= truth) & (truth <= ci[:, 1]))
         assert abs(covered - 0.95) < tol, covered

@@ -49,8 +49,8 @@ def _chunks(cols: dict[str, np.ndarray], size: int) -> Iterator[Recording]:
 def _reference(cols: dict[str, np.ndarray], keep: np.ndarray) -> dict[str, np.ndarray]:
     """Plain numpy: the errors of every kept row, then mean, std and covariance per position."""
     res = tilt(cols["accel"])
-    ep = res.pitch - np.deg2rad(cols["ref_pitch_deg"])
-    er = wrap_angle(res.roll - np.deg2rad(cols["ref_roll_deg"]))
+    ep = res.pitch_rad - np.deg2rad(cols["ref_pitch_deg"])
+    er = wrap_angle(res.roll_rad - np.deg2rad(cols["ref_roll_deg"]))
     out: dict[str, list[object]] = {
         k: [] for k in ("position", "n", "pm", "ps", "rm", "rs", "cov", "am", "ac")
     }

@@ -92,10 +92,10 @@ def test_fast_monte_carlo_agrees_with_reference(name: str, err: object, pf: str,
     p = (nf + nr) / (2 * n)
     assert np.all(np.abs(nf - nr) <= z * np.sqrt(2 * n * p * (1 - p)) + 1)
     for est, se in (
-        ("pitch_mean", "pitch_mean_se"),
-        ("pitch_std", "pitch_std_se"),
-        ("roll_mean", "roll_mean_se"),
-        ("roll_std", "roll_std_se"),
+        ("pitch_mean_rad", "pitch_mean_se_rad"),
+        ("pitch_std_rad", "pitch_std_se_rad"),
+        ("roll_mean_rad", "roll_mean_se_rad"),
+        ("roll_std_rad", "roll_std_se_rad"),
     ):
         d = np.abs(getattr(fast, est) - getattr(ref, est))[ok]
         s = np.hypot(getattr(fast, se), getattr(ref, se))[ok]  # type: ignore[arg-type]
@@ -144,8 +144,8 @@ def test_degenerate_readings_are_counted_like_the_reference(v: list[float], rf: 
         )  # type: ignore[arg-type]
         ref = _reference(0.3, 0.2, err, 50, 0, "atan2", rf)
     assert fast.n_samples == ref.n_samples  # type: ignore[attr-defined]
-    np.testing.assert_allclose(fast.pitch_mean, ref.pitch_mean, atol=1e-15)  # type: ignore
-    np.testing.assert_allclose(fast.roll_mean, ref.roll_mean, atol=1e-15)  # type: ignore
+    np.testing.assert_allclose(fast.pitch_mean_rad, ref.pitch_mean_rad, atol=1e-15)  # type: ignore
+    np.testing.assert_allclose(fast.roll_mean_rad, ref.roll_mean_rad, atol=1e-15)  # type: ignore
 
 
 def test_many_tasks_are_reproducible_and_independent_of_workers() -> None:
@@ -163,7 +163,13 @@ def test_many_tasks_are_reproducible_and_independent_of_workers() -> None:
             rng=np.random.default_rng(4),
             workers=2,
         )
-        for name in ("pitch_mean", "pitch_std", "roll_mean", "roll_std", "pitch_roll_cov"):
+        for name in (
+            "pitch_mean_rad",
+            "pitch_std_rad",
+            "roll_mean_rad",
+            "roll_std_rad",
+            "pitch_roll_cov_rad2",
+        ):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
             np.testing.assert_array_equal(getattr(a, name), getattr(c, name))
         assert np.all(a.n_samples == samples)

@@ -16,7 +16,7 @@ import pytest
 from inclino import GaussianAccelError, propagate
 
 prop = sys.modules["inclino.design.propagation"]
-NAMES = ("pitch_mean", "pitch_std", "roll_mean", "roll_std", "pitch_roll_cov")
+NAMES = ("pitch_mean_rad", "pitch_std_rad", "roll_mean_rad", "roll_std_rad", "pitch_roll_cov_rad2")
 DEG = np.deg2rad
 
 
@@ -27,13 +27,13 @@ def _reference(method: str, th: np.ndarray, ga: np.ndarray, err: object, **kw: s
 
 
 def _assert_agree(fast: object, ref: object) -> None:
-    scale_cov = np.nanmax(np.abs(ref.pitch_std * ref.roll_std))  # type: ignore[attr-defined]
+    scale_cov = np.nanmax(np.abs(ref.pitch_std_rad * ref.roll_std_rad))  # type: ignore[attr-defined]
     for name in NAMES:
         f, r = np.asarray(getattr(fast, name)), np.asarray(getattr(ref, name))
         assert f.shape == r.shape, name
         np.testing.assert_array_equal(np.isnan(f), np.isnan(r), err_msg=name)
         ok = np.isfinite(r)
-        scale = scale_cov if name == "pitch_roll_cov" else np.max(np.abs(r[ok]), initial=0.0)
+        scale = scale_cov if name == "pitch_roll_cov_rad2" else np.max(np.abs(r[ok]), initial=0.0)
         err = np.abs(f[ok] - r[ok])
         assert np.all(err <= 1e-9 * (np.abs(r[ok]) + scale)), (name, err.max(), scale)
 

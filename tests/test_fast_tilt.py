@@ -35,7 +35,7 @@ def _reference(a: np.ndarray, **kw: object) -> object:
 
 
 def _assert_same(fast: object, ref: object) -> None:
-    for name in ("pitch", "roll", "flags"):
+    for name in ("pitch_rad", "roll_rad", "flags"):
         f, r = getattr(fast, name), getattr(ref, name)
         assert f.dtype == r.dtype and f.shape == r.shape, name
         np.testing.assert_array_equal(f, r, err_msg=name, strict=True)
@@ -84,7 +84,7 @@ def test_blocked_kernel_is_the_reference_bit_for_bit(dtype: type, workers: int) 
         fast = tilt(a, workers=workers)
         ref = _reference(a)
     _assert_same(fast, ref)
-    assert fast.pitch.dtype == dtype
+    assert fast.pitch_rad.dtype == dtype
     # the special cases did reach the fast path's fallbacks and got their flags
     assert np.count_nonzero(fast.flags & TiltFlag.ZERO_VECTOR) >= 3
     assert np.count_nonzero(fast.flags & TiltFlag.NEAR_SINGULAR) > 0
@@ -117,7 +117,7 @@ def test_shapes_and_non_contiguous_input() -> None:
     rng = np.random.default_rng(5)
     a = _tilted(4 * BLOCK, rng).reshape(8, -1, 3)
     fast = tilt(a)
-    assert fast.pitch.shape == (8, BLOCK // 2)
+    assert fast.pitch_rad.shape == (8, BLOCK // 2)
     _assert_same(fast, _reference(a))
     t = np.asfortranarray(a)
     _assert_same(tilt(t), _reference(t))
@@ -170,7 +170,7 @@ def test_out_arrays_are_filled_and_reused(n: int) -> None:
         res = tilt(a, out=out)
         assert res is out
         _assert_same(res, _reference(a))
-    with pytest.raises(ValueError, match="out.pitch"):
+    with pytest.raises(ValueError, match="out.pitch_rad"):
         tilt(_tilted(n, rng).astype(np.float32), out=out)
     with pytest.raises(ValueError, match="shape"):
         tilt(_tilted(n + 1, rng), out=out)

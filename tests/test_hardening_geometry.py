@@ -22,15 +22,15 @@ from inclino.tilt import gravity_body, tilt
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_pitch_at_90_gives_pitch_and_flags_roll(formula: str, sign: float) -> None:
     r = tilt(np.array([-sign, 0.0, 0.0]), pitch_formula=formula)  # type: ignore[arg-type]
-    assert math.degrees(float(r.pitch)) == pytest.approx(90.0 * sign)
-    assert math.isnan(float(r.roll))
+    assert math.degrees(float(r.pitch_rad)) == pytest.approx(90.0 * sign)
+    assert math.isnan(float(r.roll_rad))
     assert TiltFlag(int(r.flags)) & TiltFlag.ROLL_UNOBSERVABLE
 
 
 def test_near_90_roll_is_returned_but_flagged() -> None:
     a = gravity_body(np.radians(89.5), np.radians(30.0))
     r = tilt(a)
-    assert math.isfinite(float(r.roll)) and TiltFlag(int(r.flags)) & TiltFlag.NEAR_SINGULAR
+    assert math.isfinite(float(r.roll_rad)) and TiltFlag(int(r.flags)) & TiltFlag.NEAR_SINGULAR
 
 
 @pytest.mark.parametrize(
@@ -38,24 +38,24 @@ def test_near_90_roll_is_returned_but_flagged() -> None:
 )
 def test_a_zero_or_non_finite_vector_is_flagged_never_an_angle(a: tuple[float, ...]) -> None:
     r = tilt(np.array(a))
-    assert math.isnan(float(r.pitch)) and math.isnan(float(r.roll))
+    assert math.isnan(float(r.pitch_rad)) and math.isnan(float(r.roll_rad))
     assert TiltFlag(int(r.flags)) & TiltFlag.ZERO_VECTOR
 
 
 def test_asin_beyond_its_domain_is_flagged() -> None:
     r = tilt(np.array([1.02, 0.0, 0.0]), pitch_formula="asin")
-    assert math.isnan(float(r.pitch)) and TiltFlag(int(r.flags)) & TiltFlag.ASIN_DOMAIN
+    assert math.isnan(float(r.pitch_rad)) and TiltFlag(int(r.flags)) & TiltFlag.ASIN_DOMAIN
 
 
 def test_exact_propagation_at_90_is_defined() -> None:
     s = propagate(math.pi / 2, 0.0, GaussianAccelError.paper(), method="exact")
-    assert all(math.isfinite(float(v)) for v in (s.pitch_mean, s.pitch_std, s.roll_std))
+    assert all(math.isfinite(float(v)) for v in (s.pitch_mean_rad, s.pitch_std_rad, s.roll_std_rad))
 
 
 @pytest.mark.parametrize("method", ["paper", "linear"])
 def test_first_order_propagation_at_90_is_not_a_huge_finite_number(method: str) -> None:
     s = propagate(math.pi / 2, 0.0, GaussianAccelError.paper(), method=method)  # type: ignore[arg-type]
-    for v in (s.roll_mean, s.roll_std):
+    for v in (s.roll_mean_rad, s.roll_std_rad):
         assert not (math.isfinite(float(v)) and abs(float(v)) > 1e3)
 
 

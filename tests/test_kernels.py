@@ -161,11 +161,11 @@ def test_tilt_is_correctly_rounded_within_the_stated_ulps(
     with np.errstate(all="ignore"):
         res = tilt(a, **kw)
         ref = tilt_module._tilt_reference(a, near_singular_pitch_rad=LIMIT, **kw)
-    assert res.pitch.dtype == dtype and res.roll.dtype == dtype
+    assert res.pitch_rad.dtype == dtype and res.roll_rad.dtype == dtype
     np.testing.assert_array_equal(res.flags, ref.flags)
-    np.testing.assert_array_equal(np.isnan(res.pitch), np.isnan(ref.pitch))
-    np.testing.assert_array_equal(np.isnan(res.roll), np.isnan(ref.roll))
-    for got, exact in ((res.pitch, exact_p), (res.roll, exact_r)):
+    np.testing.assert_array_equal(np.isnan(res.pitch_rad), np.isnan(ref.pitch_rad))
+    np.testing.assert_array_equal(np.isnan(res.roll_rad), np.isnan(ref.roll_rad))
+    for got, exact in ((res.pitch_rad, exact_p), (res.roll_rad, exact_r)):
         ok = ~np.isnan(got)
         assert not np.any(np.isnan(exact[ok]))
         u = _ulps(got[ok], exact[ok], dtype)
@@ -194,7 +194,7 @@ def _float32_pairs(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.nda
 def _roll_atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
     """The kernels' float32 atan2(y, x), as the roll of the vector (0, y, x)."""
     a = np.stack([np.zeros_like(y), y, x], axis=1)
-    roll = tilt(a, roll_formula="atan2").roll
+    roll = tilt(a, roll_formula="atan2").roll_rad
     assert roll.dtype == np.float32 and not np.any(np.isnan(roll))
     return roll
 
@@ -237,11 +237,11 @@ def test_tilt_compiled_on_blocks_threads_and_reused_outputs(isa: str) -> None:
     reused = tilt(a[:7], workers=1)  # shapes are checked, then written
     out = tilt(a, workers=2, out=tilt(np.zeros_like(a)))
     for r in (many, out):
-        for name in ("pitch", "roll", "flags"):
+        for name in ("pitch_rad", "roll_rad", "flags"):
             np.testing.assert_array_equal(getattr(r, name), getattr(one, name))
-    np.testing.assert_array_equal(reused.pitch, one.pitch[:7])
+    np.testing.assert_array_equal(reused.pitch_rad, one.pitch_rad[:7])
     grid = a.reshape(-1, 1, 3)[:1000].reshape(10, 100, 3)
-    np.testing.assert_array_equal(tilt(grid).pitch, one.pitch[:1000].reshape(10, 100))
+    np.testing.assert_array_equal(tilt(grid).pitch_rad, one.pitch_rad[:1000].reshape(10, 100))
 
 
 def test_near_threshold_decides_as_the_reference() -> None:
@@ -306,8 +306,8 @@ def test_monte_carlo_within_standard_errors_of_the_numpy_reference(
     ref = prop._monte_carlo_reference(t, g, error, 1.0, pitch_formula, roll_formula, n, 12, None)
     assert np.all(fast.n_samples == n)
     z = []
-    for k in ("pitch_mean", "roll_mean", "pitch_std", "roll_std"):
-        se = np.hypot(getattr(fast, k + "_se"), getattr(ref, k + "_se"))
+    for k in ("pitch_mean_rad", "roll_mean_rad", "pitch_std_rad", "roll_std_rad"):
+        se = np.hypot(getattr(fast, k[:-4] + "_se_rad"), getattr(ref, k[:-4] + "_se_rad"))
         z.append((getattr(fast, k) - getattr(ref, k)) / se)
     zz = np.concatenate([x.ravel() for x in z])
     assert np.all(np.isfinite(zz))
@@ -322,10 +322,16 @@ def test_monte_carlo_bits_do_not_depend_on_threads(isa: str) -> None:
         for w in (1, 2, 5)
     ]
     for r in runs[1:]:
-        for k in ("pitch_mean", "roll_mean", "pitch_std", "roll_std", "pitch_roll_cov"):
+        for k in (
+            "pitch_mean_rad",
+            "roll_mean_rad",
+            "pitch_std_rad",
+            "roll_std_rad",
+            "pitch_roll_cov_rad2",
+        ):
             np.testing.assert_array_equal(getattr(r, k), getattr(runs[0], k))
     other = propagate(t, g, CORRELATED, method="monte-carlo", samples=777, rng=5)
-    assert not np.array_equal(other.pitch_mean, runs[0].pitch_mean)
+    assert not np.array_equal(other.pitch_mean_rad, runs[0].pitch_mean_rad)
 
 
 def test_monte_carlo_draws_are_the_same_on_every_instruction_set(
@@ -342,9 +348,9 @@ def test_monte_carlo_draws_are_the_same_on_every_instruction_set(
         runs.append(propagate(t, g, CORRELATED, method="monte-carlo", samples=777, rng=4))
     _kernels.reset()
     for r in runs[1:]:
-        for k in ("pitch_mean", "roll_mean", "pitch_std", "roll_std"):
+        for k in ("pitch_mean_rad", "roll_mean_rad", "pitch_std_rad", "roll_std_rad"):
             d = np.abs(getattr(r, k) - getattr(runs[0], k))
-            assert np.all(d <= 1e-4 * getattr(runs[0], k + "_se"))
+            assert np.all(d <= 1e-4 * getattr(runs[0], k[:-4] + "_se_rad"))
 
 
 # ----------------------------------------------------------------------------------------
@@ -413,7 +419,7 @@ def test_missing_extension_falls_back_to_numpy_and_says_so(
         a, pitch_formula="atan2", roll_formula="atan2", gravity_g=1.0, mu=0.01,
         near_singular_pitch_rad=LIMIT,
     )  # fmt: skip
-    np.testing.assert_array_equal(res.pitch, ref.pitch)
+    np.testing.assert_array_equal(res.pitch_rad, ref.pitch_rad)
     monkeypatch.setenv("INCLINO_KERNELS", "compiled")
     _kernels.reset()
     with pytest.raises(ImportError, match="not built"):

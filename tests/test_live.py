@@ -207,8 +207,8 @@ def test_text_samples_in_g_and_counts_against_inclino_tilt(tmp_path: Path) -> No
     dec = LiveDecoder(HostTilt.for_g())
     recs = [r for i in range(0, len(text), 7) for r in dec.feed(text[i : i + 7], 0.0)]
     assert [r.source for r in recs] == ["text"] * 3 and [r.seq for r in recs] == [0, 1, 2]
-    assert np.allclose([r.pitch_deg for r in recs], np.degrees(ref.pitch), atol=1e-12)
-    assert np.allclose([r.roll_deg for r in recs], np.degrees(ref.roll), atol=1e-12)
+    assert np.allclose([r.pitch_deg for r in recs], np.degrees(ref.pitch_rad), atol=1e-12)
+    assert np.allclose([r.roll_deg for r in recs], np.degrees(ref.roll_rad), atol=1e-12)
     assert all(math.isnan(r.sigma_pitch_deg) for r in recs)  # one sample, no sensor model
 
     # counts of the QEMU instrument's 16-bit part; block of 4; sigma from the covariance

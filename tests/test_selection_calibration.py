@@ -145,8 +145,8 @@ def test_covariance_carried_through_is_propagate_of_the_residual_error_model() -
     th, ga = np.meshgrid(pitch, roll, indexing="ij")
     stats = propagate(th, ga, residual_error_model(cal), method="linear")
     k = k_sigma(0.9973)
-    assert c.pitch_error_rad == pytest.approx(k * stats.pitch_std.max(), rel=1e-12)
-    assert c.roll_error_rad == pytest.approx(k * stats.roll_std.max(), rel=1e-12)
+    assert c.pitch_error_rad == pytest.approx(k * stats.pitch_std_rad.max(), rel=1e-12)
+    assert c.roll_error_rad == pytest.approx(k * stats.roll_std_rad.max(), rel=1e-12)
     assert c.dominant_term == "calibration" and c.meets is True
     assert [t["term"] for t in c.to_dict()["terms"]] == ["calibration"]
 
@@ -171,8 +171,8 @@ def test_calibration_row_is_the_scatter_over_calibrations() -> None:
     m = cal.matrix + delta[:, 3:].reshape(n, 3, 3)
     comp = np.einsum("nij,nrj->nri", m, raw[None] - b[:, None, :])  # (n, R, 3)
     res = tilt(comp)
-    err_p = res.pitch - th
-    err_r = wrap_angle(res.roll - roll)
+    err_p = res.pitch_rad - th
+    err_r = wrap_angle(res.roll_rad - roll)
     k = k_sigma(0.9973)
     assert k * err_p.std(axis=0, ddof=1).max() == pytest.approx(cal_p[-1], rel=0.05)
     assert k * err_r.std(axis=0, ddof=1).max() == pytest.approx(cal_r[-1], rel=0.05)

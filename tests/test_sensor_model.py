@@ -31,7 +31,7 @@ def _mc(model: AccelErrorSource, samples: int, seed: int):  # type: ignore[no-un
 
 def _direct(reading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     res = tilt(reading)
-    return res.pitch - PITCH, wrap_angle(res.roll - ROLL)
+    return res.pitch_rad - PITCH, wrap_angle(res.roll_rad - ROLL)
 
 
 # ----------------------------------------------------------------- the protocol
@@ -56,8 +56,8 @@ def test_bias_alone_matches_the_gaussian_model() -> None:
     bias = np.array([0.012, -0.008, 0.004])
     ours = _exact(SensorModel(bias_g=bias))
     ref = _exact(GaussianAccelError.from_std(bias, 0.0))
-    np.testing.assert_allclose(ours.pitch_mean, ref.pitch_mean, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(ours.roll_mean, ref.roll_mean, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(ours.pitch_mean_rad, ref.pitch_mean_rad, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(ours.roll_mean_rad, ref.roll_mean_rad, rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize(
@@ -92,11 +92,11 @@ def test_deterministic_term_alone(model: SensorModel, reading) -> None:  # type:
     a = gravity_body(PITCH, ROLL)
     ref_p, ref_r = _direct(reading(a))
     ex = _exact(model)
-    np.testing.assert_allclose(ex.pitch_mean, ref_p, rtol=0, atol=1e-13)
-    np.testing.assert_allclose(ex.roll_mean, ref_r, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(ex.pitch_mean_rad, ref_p, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(ex.roll_mean_rad, ref_r, rtol=0, atol=1e-13)
     mc = _mc(model, 4, seed=3)
-    np.testing.assert_allclose(mc.pitch_mean, ref_p, rtol=0, atol=1e-13)
-    np.testing.assert_allclose(mc.pitch_std, 0.0, atol=1e-13)
+    np.testing.assert_allclose(mc.pitch_mean_rad, ref_p, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(mc.pitch_std_rad, 0.0, atol=1e-13)
 
 
 @pytest.mark.parametrize(
@@ -128,11 +128,11 @@ def test_term_with_noise_against_monte_carlo(model: SensorModel) -> None:
     n = 40_000
     ex = _exact(model)
     mc = _mc(model, n, seed=21)
-    assert np.all(np.abs(ex.pitch_mean - mc.pitch_mean) <= Z * mc.pitch_mean_se)
-    assert np.all(np.abs(ex.roll_mean - mc.roll_mean) <= Z * mc.roll_mean_se)
-    assert np.all(np.abs(ex.pitch_std - mc.pitch_std) <= Z * mc.pitch_std_se)
-    assert np.all(np.abs(ex.roll_std - mc.roll_std) <= Z * mc.roll_std_se)
-    assert np.all(ex.pitch_std > 0)
+    assert np.all(np.abs(ex.pitch_mean_rad - mc.pitch_mean_rad) <= Z * mc.pitch_mean_se_rad)
+    assert np.all(np.abs(ex.roll_mean_rad - mc.roll_mean_rad) <= Z * mc.roll_mean_se_rad)
+    assert np.all(np.abs(ex.pitch_std_rad - mc.pitch_std_rad) <= Z * mc.pitch_std_se_rad)
+    assert np.all(np.abs(ex.roll_std_rad - mc.roll_std_rad) <= Z * mc.roll_std_se_rad)
+    assert np.all(ex.pitch_std_rad > 0)
 
 
 def test_only_and_without() -> None:
@@ -164,10 +164,10 @@ def test_noise_alone_against_monte_carlo(model: SensorModel) -> None:
     n = 40_000
     ex = _exact(model)
     mc = _mc(model, n, seed=11)
-    assert np.all(np.abs(ex.pitch_mean - mc.pitch_mean) <= Z * mc.pitch_mean_se)
-    assert np.all(np.abs(ex.roll_mean - mc.roll_mean) <= Z * mc.roll_mean_se)
-    assert np.all(np.abs(ex.pitch_std - mc.pitch_std) <= Z * mc.pitch_std_se)
-    assert np.all(np.abs(ex.roll_std - mc.roll_std) <= Z * mc.roll_std_se)
+    assert np.all(np.abs(ex.pitch_mean_rad - mc.pitch_mean_rad) <= Z * mc.pitch_mean_se_rad)
+    assert np.all(np.abs(ex.roll_mean_rad - mc.roll_mean_rad) <= Z * mc.roll_mean_se_rad)
+    assert np.all(np.abs(ex.pitch_std_rad - mc.pitch_std_rad) <= Z * mc.pitch_std_se_rad)
+    assert np.all(np.abs(ex.roll_std_rad - mc.roll_std_rad) <= Z * mc.roll_std_se_rad)
 
 
 def test_noise_density_over_bandwidth() -> None:
@@ -230,8 +230,8 @@ def test_averaged_reading_against_monte_carlo() -> None:
     )
     ex = _exact(m)
     mc = _mc(m, 40_000, seed=2)
-    assert np.all(np.abs(ex.pitch_std - mc.pitch_std) <= Z * mc.pitch_std_se)
-    assert np.all(np.abs(ex.pitch_mean - mc.pitch_mean) <= Z * mc.pitch_mean_se)
+    assert np.all(np.abs(ex.pitch_std_rad - mc.pitch_std_rad) <= Z * mc.pitch_std_se_rad)
+    assert np.all(np.abs(ex.pitch_mean_rad - mc.pitch_mean_rad) <= Z * mc.pitch_mean_se_rad)
 
 
 # ----------------------------------------------------------------- quantisation
@@ -323,14 +323,14 @@ def test_staircase_below_one_lsb() -> None:
     assert q is not None
     ref_p, ref_r = _direct(q(a))
     ex = _exact(m)
-    np.testing.assert_allclose(ex.pitch_mean, ref_p, atol=1e-9)
-    np.testing.assert_allclose(ex.roll_mean, ref_r, atol=1e-9)
+    np.testing.assert_allclose(ex.pitch_mean_rad, ref_p, atol=1e-9)
+    np.testing.assert_allclose(ex.roll_mean_rad, ref_r, atol=1e-9)
     lsb_noise_rad = m.lsb_g / math.sqrt(12)  # type: ignore[operator]
-    assert np.all(ex.pitch_std < 0.01 * lsb_noise_rad)
+    assert np.all(ex.pitch_std_rad < 0.01 * lsb_noise_rad)
     assert np.max(np.abs(ref_p)) > 0.2 * m.lsb_g  # type: ignore[operator]  # a real staircase
     mc = _mc(m, 2_000, seed=4)
-    assert np.all(np.abs(mc.pitch_mean - ex.pitch_mean) <= Z * mc.pitch_mean_se + 1e-12)
-    assert np.all(np.abs(mc.roll_mean - ex.roll_mean) <= Z * mc.roll_mean_se + 1e-12)
+    assert np.all(np.abs(mc.pitch_mean_rad - ex.pitch_mean_rad) <= Z * mc.pitch_mean_se_rad + 1e-12)
+    assert np.all(np.abs(mc.roll_mean_rad - ex.roll_mean_rad) <= Z * mc.roll_mean_se_rad + 1e-12)
 
 
 @pytest.mark.parametrize("noise_lsb", [0.25, 0.5, 3.0])
@@ -340,10 +340,10 @@ def test_quantised_noise_against_monte_carlo(noise_lsb: float) -> None:
     m = _quantised_part(noise_lsb / 123.4)
     ex = _exact(m)
     mc = _mc(m, 40_000, seed=int(noise_lsb * 100))
-    assert np.all(np.abs(ex.pitch_mean - mc.pitch_mean) <= Z * mc.pitch_mean_se)
-    assert np.all(np.abs(ex.roll_mean - mc.roll_mean) <= Z * mc.roll_mean_se)
-    assert np.all(np.abs(ex.pitch_std - mc.pitch_std) <= Z * mc.pitch_std_se)
-    assert np.all(np.abs(ex.roll_std - mc.roll_std) <= Z * mc.roll_std_se)
+    assert np.all(np.abs(ex.pitch_mean_rad - mc.pitch_mean_rad) <= Z * mc.pitch_mean_se_rad)
+    assert np.all(np.abs(ex.roll_mean_rad - mc.roll_mean_rad) <= Z * mc.roll_mean_se_rad)
+    assert np.all(np.abs(ex.pitch_std_rad - mc.pitch_std_rad) <= Z * mc.pitch_std_se_rad)
+    assert np.all(np.abs(ex.roll_std_rad - mc.roll_std_rad) <= Z * mc.roll_std_se_rad)
     if noise_lsb >= 3.0:
         sd = math.hypot(noise_lsb / 123.4, 1 / 123.4 / math.sqrt(12))
         np.testing.assert_allclose(m.noise_covariance(np.zeros(3))[0, 0], sd**2, rtol=1e-12)
@@ -405,7 +405,7 @@ def test_tilt_noise_against_averaging_time() -> None:
     )
     tau = np.array([0.01, 0.04, 1e5])
     sd = np.array(
-        [propagate(0.0, 0.0, base.at(averaging_s=t), method="exact").pitch_std for t in tau]
+        [propagate(0.0, 0.0, base.at(averaging_s=t), method="exact").pitch_std_rad for t in tau]
     )
     allan = np.sqrt(nd**2 / (2 * tau) + (BIAS_INSTABILITY_FACTOR * b) ** 2)
     # The 3.8 ug LSB is dithered: each sample carries LSB^2/12 more, averaged like the noise.

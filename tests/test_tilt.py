@@ -52,8 +52,8 @@ def test_round_trip_atan2(pitch: float, roll: float, scale: float) -> None:
     a = gravity_body(pitch, roll) * scale  # atan2 forms do not depend on |a|
     res = tilt(a)
     assert res.flags == 0 or res.flags == TiltFlag.NEAR_SINGULAR
-    np.testing.assert_allclose(res.pitch, pitch, atol=1e-9)
-    np.testing.assert_allclose(wrap_angle(res.roll - roll), 0.0, atol=1e-8)
+    np.testing.assert_allclose(res.pitch_rad, pitch, atol=1e-9)
+    np.testing.assert_allclose(wrap_angle(res.roll_rad - roll), 0.0, atol=1e-8)
 
 
 @given(pitch_rad, roll_rad)
@@ -127,19 +127,19 @@ def test_paper_eq5_eq6_are_the_negative_gradient() -> None:
 
 def test_zero_vector_is_flagged_nan() -> None:
     res = tilt(np.zeros(3))
-    assert np.isnan(res.pitch) and np.isnan(res.roll)
+    assert np.isnan(res.pitch_rad) and np.isnan(res.roll_rad)
     assert res.flags & TiltFlag.ZERO_VECTOR
 
 
 def test_nonfinite_vector_is_flagged_nan() -> None:
     res = tilt(np.array([[np.nan, 0, 1], [np.inf, 0, 1]]))
-    assert np.all(np.isnan(res.pitch)) and np.all(res.flags & TiltFlag.ZERO_VECTOR)
+    assert np.all(np.isnan(res.pitch_rad)) and np.all(res.flags & TiltFlag.ZERO_VECTOR)
 
 
 def test_pitch_90_roll_unobservable() -> None:
     res = tilt(np.array([-1.0, 0.0, 0.0]))
-    np.testing.assert_allclose(res.pitch, np.pi / 2)
-    assert np.isnan(res.roll)
+    np.testing.assert_allclose(res.pitch_rad, np.pi / 2)
+    assert np.isnan(res.roll_rad)
     assert res.flags & TiltFlag.ROLL_UNOBSERVABLE
 
 
@@ -152,10 +152,10 @@ def test_near_singular_flag_threshold() -> None:
 
 def test_asin_out_of_domain_is_nan_and_flagged() -> None:
     res = tilt(np.array([-1.02, 0.0, 0.1]), pitch_formula="asin")
-    assert np.isnan(res.pitch)
+    assert np.isnan(res.pitch_rad)
     assert res.flags & TiltFlag.ASIN_DOMAIN
     # atan2 has no such domain: same vector, a finite pitch
-    assert np.isfinite(tilt(np.array([-1.02, 0.0, 0.1])).pitch)
+    assert np.isfinite(tilt(np.array([-1.02, 0.0, 0.1])).pitch_rad)
 
 
 def test_regularized_roll_defined_at_90() -> None:
@@ -168,7 +168,7 @@ def test_regularized_roll_defined_at_90() -> None:
 def test_shapes_broadcast_and_float32() -> None:
     a = gravity_body(np.zeros((4, 5)), np.zeros((4, 5))).astype(np.float32)
     res = tilt(a)
-    assert res.pitch.shape == (4, 5) and res.pitch.dtype == np.float32
+    assert res.pitch_rad.shape == (4, 5) and res.pitch_rad.dtype == np.float32
 
 
 def test_bad_shape_raises() -> None:

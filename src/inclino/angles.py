@@ -866,10 +866,10 @@ def _sums_empty() -> dict[str, Any]:
 def window_angles(
     rows: dict[str, Any],
     noise: WindowNoise,
-    rate: float,
+    rate_hz: float,
     cal_error: CalibratedAccelError | None,
     cal: CalibrationResult | None,
-    temp_res: Array,
+    temperature_residual_g: Array,
     formula: PitchFormula,
     gravity_g: float,
     have_temp: bool | None,
@@ -886,7 +886,9 @@ def window_angles(
     sat = np.asarray(rows["saturated"], dtype=bool)
     if sat.any():
         flags = flags | np.where(sat, np.uint8(TiltFlag.SATURATED), np.uint8(0))
-    var = noise.variance_g2(nf, rate) if np.any(noise.sample_var_g2 > 0) or _slow(noise) else None
+    var = (
+        noise.variance_g2(nf, rate_hz) if np.any(noise.sample_var_g2 > 0) or _slow(noise) else None
+    )
     _, gp, _ = pitch_derivatives(a, formula=formula, gravity_g=gravity_g)
     _, gr, _ = roll_derivatives(a)
     var_p = np.zeros(m)
@@ -901,9 +903,14 @@ def window_angles(
         c = cal_error.calibration_covariance(a)
         var_p += np.einsum("ni,nij,nj->n", gp, c, gp)
         var_r += np.einsum("ni,nij,nj->n", gr, c, gr)
-    if have_temp and cal is not None and cal.temperature is not None and np.any(temp_res):
-        var_p += (gp * gp) @ temp_res**2
-        var_r += (gr * gr) @ temp_res**2
+    if (
+        have_temp
+        and cal is not None
+        and cal.temperature is not None
+        and np.any(temperature_residual_g)
+    ):
+        var_p += (gp * gp) @ temperature_residual_g**2
+        var_r += (gr * gr) @ temperature_residual_g**2
     with np.errstate(invalid="ignore"):
         sp = np.rad2deg(np.sqrt(var_p))
         sr = np.rad2deg(np.sqrt(var_r))

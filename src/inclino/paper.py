@@ -42,9 +42,6 @@ PAPER_FIGURE_NAMES: tuple[str, ...] = ("fig3", "fig4", "fig5", "fig6", "pitch-fo
 #: Pitches of the roll figures (deg): the paper's roll experiment settings (Section 4.2).
 PAPER_ROLL_PITCHES_DEG: tuple[float, ...] = (0.0, 10.0, 20.0, 40.0, 60.0)
 
-#: Names of the figures :func:`paper_study` makes, in order (the files' stems).
-PAPER_FIGURES: tuple[str, ...] = ("fig3", "fig4", "fig5", "fig6", "pitch-formulas")
-
 Array = NDArray[np.float64]
 
 
@@ -107,115 +104,130 @@ def paper_study(
     """
     err = error if error is not None else GaussianAccelError.paper()
     say = progress or (lambda _msg: None)
-    gens = spawn(rng, 3)
-
-    def run(
-        pitch_deg: Array, roll_deg: Array, gen: np.random.Generator, formula: str = "asin"
-    ) -> dict[str, TiltErrorStats]:
-        p, r = np.deg2rad(pitch_deg), np.deg2rad(roll_deg)
-        out = {
-            m: propagate(p, r, err, method=m, pitch_formula=formula)  # type: ignore[arg-type]
-            for m in ("paper", "linear", "exact")
-        }
-        out["monte-carlo"] = propagate(
-            p,
-            r,
-            err,
-            method="monte-carlo",
-            pitch_formula=formula,  # type: ignore[arg-type]
-            samples=samples,
-            rng=gen,
-        )
-        return out
-
-    figures: list[FigureData] = []
-    sign_note = "Means in the paper's sign (true - measured), deg."
-
+    gens = spawn(rng, 3)  # one stream per sweep: each figure's numbers stand alone
     say("pitch sweep (Figs 3-4)")
-    pitch = np.arange(-60.0, 60.0 + 1e-9, pitch_step_deg)
-    s = run(pitch, np.zeros_like(pitch), gens[0])
-    mc = s["monte-carlo"]
-    assert mc.pitch_mean_se is not None and mc.pitch_std_se is not None
-    figures.append(
-        FigureData(
-            "fig3",
-            "Fig. 3 Pitch error curve",
-            "pitch (deg)",
-            f"E(d pitch) (deg), {PAPER_SIGN_LABEL}",
-            pitch,
-            {
-                "paper_eq7": _deg(s["paper"].pitch_mean),
-                "exact": -_deg(s["exact"].pitch_mean),
-                "monte_carlo": -_deg(mc.pitch_mean),
-                "monte_carlo_se": _deg(mc.pitch_mean_se),
-            },
-            sign_note,
-        )
-    )
-    figures.append(
-        FigureData(
-            "fig4",
-            "Fig. 4 Pitch standard deviation curve",
-            "pitch (deg)",
-            "sigma(d pitch) (deg)",
-            pitch,
-            {
-                "paper_eq9": _deg(s["paper"].pitch_std),
-                "exact": _deg(s["exact"].pitch_std),
-                "monte_carlo": _deg(mc.pitch_std),
-                "monte_carlo_se": _deg(mc.pitch_std_se),
-            },
-            "Standard deviations, deg.",
-        )
-    )
-
+    figures = _pitch_figures(err, samples, gens[0], pitch_step_deg)
     say("roll sweeps (Figs 5-6)")
-    roll = np.arange(0.0, 360.0 + 1e-9, roll_step_deg)
+    figures += _roll_figures(err, samples, gens[1], roll_step_deg)
+    say("pitch formulas: asin against atan2")
+    figures.append(_formula_figure(err, samples, gens[2], pitch_step_deg))
+    return figures
+
+
+#: The note of the figures whose means are in the paper's sign (Figs 3 and 5).
+_SIGN_NOTE = "Means in the paper's sign (true - measured), deg."
+
+
+def _four_methods(
+    pitch_deg: Array,
+    roll_deg: Array,
+    err: AccelErrorSource,
+    samples: int,
+    gen: np.random.Generator,
+) -> dict[str, TiltErrorStats]:
+    """paper, linear, exact and Monte Carlo (asin pitch) on one grid of attitudes."""
+    p, r = np.deg2rad(pitch_deg), np.deg2rad(roll_deg)
+    out = {
+        m: propagate(p, r, err, method=m, pitch_formula="asin")
+        for m in ("paper", "linear", "exact")
+    }
+    out["monte-carlo"] = propagate(
+        p, r, err, method="monte-carlo", pitch_formula="asin", samples=samples, rng=gen
+    )
+    return out
+
+
+def _pitch_figures(
+    err: AccelErrorSource, samples: int, gen: np.random.Generator, step_deg: float
+) -> list[FigureData]:
+    """Figs 3 and 4: mean (paper's sign) and sigma of pitch error, pitch -60..60 deg, roll 0."""
+    pitch = np.arange(-60.0, 60.0 + 1e-9, step_deg)
+    s = _four_methods(pitch, np.zeros_like(pitch), err, samples, gen)
+    mc = s["monte-carlo"]
+    assert mc.pitch_mean_se_rad is not None and mc.pitch_std_se_rad is not None
+    fig3 = FigureData(
+        "fig3",
+        "Fig. 3 Pitch error curve",
+        "pitch (deg)",
+        f"E(d pitch) (deg), {PAPER_SIGN_LABEL}",
+        pitch,
+        {
+            "paper_eq7": _deg(s["paper"].pitch_mean_rad),
+            "exact": -_deg(s["exact"].pitch_mean_rad),
+            "monte_carlo": -_deg(mc.pitch_mean_rad),
+            "monte_carlo_se": _deg(mc.pitch_mean_se_rad),
+        },
+        _SIGN_NOTE,
+    )
+    fig4 = FigureData(
+        "fig4",
+        "Fig. 4 Pitch standard deviation curve",
+        "pitch (deg)",
+        "sigma(d pitch) (deg)",
+        pitch,
+        {
+            "paper_eq9": _deg(s["paper"].pitch_std_rad),
+            "exact": _deg(s["exact"].pitch_std_rad),
+            "monte_carlo": _deg(mc.pitch_std_rad),
+            "monte_carlo_se": _deg(mc.pitch_std_se_rad),
+        },
+        "Standard deviations, deg.",
+    )
+    return [fig3, fig4]
+
+
+def _roll_figures(
+    err: AccelErrorSource, samples: int, gen: np.random.Generator, step_deg: float
+) -> list[FigureData]:
+    """Figs 5 and 6: mean (paper's sign) and sigma of roll error, roll 0..360 deg, at each
+    of ``PAPER_ROLL_PITCHES_DEG``."""
+    roll = np.arange(0.0, 360.0 + 1e-9, step_deg)
     pitches = np.array(PAPER_ROLL_PITCHES_DEG)
     gp, gr = np.meshgrid(pitches, roll, indexing="ij")
-    s = run(gp, gr, gens[1])
+    s = _four_methods(gp, gr, err, samples, gen)
     mc = s["monte-carlo"]
-    assert mc.roll_mean_se is not None and mc.roll_std_se is not None
+    assert mc.roll_mean_se_rad is not None and mc.roll_std_se_rad is not None
     mean_series: dict[str, Array] = {}
     std_series: dict[str, Array] = {}
     for i, p in enumerate(pitches):
         tag = f"pitch{p:g}"
-        mean_series[f"{tag}_paper_eq8"] = _deg(s["paper"].roll_mean[i])
-        mean_series[f"{tag}_exact"] = -_deg(s["exact"].roll_mean[i])
-        mean_series[f"{tag}_monte_carlo"] = -_deg(mc.roll_mean[i])
-        mean_series[f"{tag}_monte_carlo_se"] = _deg(mc.roll_mean_se[i])
-        std_series[f"{tag}_paper_eq10"] = _deg(s["paper"].roll_std[i])
-        std_series[f"{tag}_exact"] = _deg(s["exact"].roll_std[i])
-        std_series[f"{tag}_monte_carlo"] = _deg(mc.roll_std[i])
-        std_series[f"{tag}_monte_carlo_se"] = _deg(mc.roll_std_se[i])
-    figures.append(
-        FigureData(
-            "fig5",
-            "Fig. 5 Mathematical expectation of roll error under different pitches",
-            "roll (deg)",
-            f"E(d roll) (deg), {PAPER_SIGN_LABEL}",
-            roll,
-            mean_series,
-            sign_note,
-        )
+        mean_series[f"{tag}_paper_eq8"] = _deg(s["paper"].roll_mean_rad[i])
+        mean_series[f"{tag}_exact"] = -_deg(s["exact"].roll_mean_rad[i])
+        mean_series[f"{tag}_monte_carlo"] = -_deg(mc.roll_mean_rad[i])
+        mean_series[f"{tag}_monte_carlo_se"] = _deg(mc.roll_mean_se_rad[i])
+        std_series[f"{tag}_paper_eq10"] = _deg(s["paper"].roll_std_rad[i])
+        std_series[f"{tag}_exact"] = _deg(s["exact"].roll_std_rad[i])
+        std_series[f"{tag}_monte_carlo"] = _deg(mc.roll_std_rad[i])
+        std_series[f"{tag}_monte_carlo_se"] = _deg(mc.roll_std_se_rad[i])
+    fig5 = FigureData(
+        "fig5",
+        "Fig. 5 Mathematical expectation of roll error under different pitches",
+        "roll (deg)",
+        f"E(d roll) (deg), {PAPER_SIGN_LABEL}",
+        roll,
+        mean_series,
+        _SIGN_NOTE,
     )
-    figures.append(
-        FigureData(
-            "fig6",
-            "Fig. 6 Standard deviation of roll error under different pitches",
-            "roll (deg)",
-            "sigma(d roll) (deg)",
-            roll,
-            std_series,
-            "Standard deviations, deg.",
-        )
+    fig6 = FigureData(
+        "fig6",
+        "Fig. 6 Standard deviation of roll error under different pitches",
+        "roll (deg)",
+        "sigma(d roll) (deg)",
+        roll,
+        std_series,
+        "Standard deviations, deg.",
     )
+    return [fig5, fig6]
 
-    say("pitch formulas: asin against atan2")
-    pitch = np.arange(0.0, 89.0 + 1e-9, pitch_step_deg)
+
+def _formula_figure(
+    err: AccelErrorSource, samples: int, gen: np.random.Generator, step_deg: float
+) -> FigureData:
+    """sigma of pitch error for the asin and atan2 formulas, pitch 0..89 deg, roll 0."""
+    pitch = np.arange(0.0, 89.0 + 1e-9, step_deg)
     zero = np.zeros_like(pitch)
     series: dict[str, Array] = {}
-    for formula, gen in (("asin", gens[2]), ("atan2", gens[2].spawn(1)[0])):
+    for formula, g in (("asin", gen), ("atan2", gen.spawn(1)[0])):
         ex = propagate(np.deg2rad(pitch), zero, err, method="exact", pitch_formula=formula)  # type: ignore[arg-type]
         m = propagate(
             np.deg2rad(pitch),
@@ -224,26 +236,23 @@ def paper_study(
             method="monte-carlo",
             pitch_formula=formula,  # type: ignore[arg-type]
             samples=samples,
-            rng=gen,
+            rng=g,
         )
         lin = propagate(np.deg2rad(pitch), zero, err, method="linear", pitch_formula=formula)  # type: ignore[arg-type]
-        series[f"{formula}_linear"] = _deg(lin.pitch_std)
-        series[f"{formula}_exact"] = _deg(ex.pitch_std)
-        series[f"{formula}_monte_carlo"] = _deg(m.pitch_std)
-    figures.append(
-        FigureData(
-            "pitch-formulas",
-            "Standard deviation of pitch error: asin (Eq. 3) against atan2",
-            "pitch (deg)",
-            "sigma(d pitch) (deg)",
-            pitch,
-            series,
-            "Roll 0; asin loses its domain where |a_x| + bias > 1 g (NaN). Log axis: "
-            "atan2 stays near 0.058 deg where asin grows as 1/cos(pitch).",
-            log_y=True,
-        )
+        series[f"{formula}_linear"] = _deg(lin.pitch_std_rad)
+        series[f"{formula}_exact"] = _deg(ex.pitch_std_rad)
+        series[f"{formula}_monte_carlo"] = _deg(m.pitch_std_rad)
+    return FigureData(
+        "pitch-formulas",
+        "Standard deviation of pitch error: asin (Eq. 3) against atan2",
+        "pitch (deg)",
+        "sigma(d pitch) (deg)",
+        pitch,
+        series,
+        "Roll 0; asin loses its domain where |a_x| + bias > 1 g (NaN). Log axis: "
+        "atan2 stays near 0.058 deg where asin grows as 1/cos(pitch).",
+        log_y=True,
     )
-    return figures
 
 
 _STYLE: dict[str, dict[str, Any]] = {

@@ -102,12 +102,12 @@ def wrap_angle(angle_rad: ArrayLike) -> NDArray[np.float64]:
     return t
 
 
-def dcm_nb(yaw: ArrayLike, pitch: ArrayLike, roll: ArrayLike) -> NDArray[np.float64]:
+def dcm_nb(yaw_rad: ArrayLike, pitch_rad: ArrayLike, roll_rad: ArrayLike) -> NDArray[np.float64]:
     """Direction cosine matrix C_n^b from navigation (n-e-d) to body axes (paper Eq. 1).
 
     Parameters
     ----------
-    yaw, pitch, roll : array_like, rad
+    yaw_rad, pitch_rad, roll_rad : array_like, rad
         Broadcastable to a common shape ``S``.
 
     Returns
@@ -116,9 +116,9 @@ def dcm_nb(yaw: ArrayLike, pitch: ArrayLike, roll: ArrayLike) -> NDArray[np.floa
         C_n^b = C1(roll) C2(pitch) C3(yaw).
     """
     phi, th, ga = np.broadcast_arrays(
-        np.asarray(yaw, dtype=np.float64),
-        np.asarray(pitch, dtype=np.float64),
-        np.asarray(roll, dtype=np.float64),
+        np.asarray(yaw_rad, dtype=np.float64),
+        np.asarray(pitch_rad, dtype=np.float64),
+        np.asarray(roll_rad, dtype=np.float64),
     )
     cf, sf = np.cos(phi), np.sin(phi)
     ct, st = np.cos(th), np.sin(th)
@@ -137,7 +137,7 @@ def dcm_nb(yaw: ArrayLike, pitch: ArrayLike, roll: ArrayLike) -> NDArray[np.floa
 
 
 def gravity_body(
-    pitch: ArrayLike, roll: ArrayLike, *, gravity_g: float = 1.0
+    pitch_rad: ArrayLike, roll_rad: ArrayLike, *, gravity_g: float = 1.0
 ) -> NDArray[np.float64]:
     """Specific force read by an ideal sensor at rest (paper Eq. 2).
 
@@ -145,7 +145,7 @@ def gravity_body(
 
     Parameters
     ----------
-    pitch, roll : array_like, rad
+    pitch_rad, roll_rad : array_like, rad
         Broadcastable to a common shape ``S``.
     gravity_g : float
         Local gravity in g_n (default 1.0); the output is in the same unit as ``gravity_g``.
@@ -155,7 +155,7 @@ def gravity_body(
     ndarray, shape ``S + (3,)``
     """
     th, ga = np.broadcast_arrays(
-        np.asarray(pitch, dtype=np.float64), np.asarray(roll, dtype=np.float64)
+        np.asarray(pitch_rad, dtype=np.float64), np.asarray(roll_rad, dtype=np.float64)
     )
     ct = np.cos(th)
     out = np.empty(th.shape + (3,))
@@ -225,21 +225,21 @@ class TiltResult:
 
     Attributes
     ----------
-    pitch, roll : ndarray, shape (...), rad
+    pitch_rad, roll_rad : ndarray, shape (...), rad
     flags : ndarray of uint8, shape (...)
     """
 
-    pitch: Array
-    roll: Array
+    pitch_rad: Array
+    roll_rad: Array
     flags: NDArray[np.uint8]
 
     @property
     def pitch_deg(self) -> NDArray[np.float64]:
-        return np.rad2deg(self.pitch)
+        return np.rad2deg(self.pitch_rad)
 
     @property
     def roll_deg(self) -> NDArray[np.float64]:
-        return np.rad2deg(self.roll)
+        return np.rad2deg(self.roll_rad)
 
 
 def tilt(
@@ -315,8 +315,8 @@ def tilt(
         res = _tilt_reference(a, **kw)
         if out is None:
             return res
-        np.copyto(out.pitch, res.pitch)
-        np.copyto(out.roll, res.roll)
+        np.copyto(out.pitch_rad, res.pitch_rad)
+        np.copyto(out.roll_rad, res.roll_rad)
         np.copyto(out.flags, res.flags)
         return out
     return _tilt_blocked(a, kw, resolve_workers(workers), out)
@@ -350,7 +350,7 @@ def _tilt_compiled(
         pitch, roll = np.empty(shape, dt), np.empty(shape, dt)
         flags = np.empty(shape, np.uint8)
     else:
-        pitch, roll, flags = out.pitch, out.roll, out.flags
+        pitch, roll, flags = out.pitch_rad, out.roll_rad, out.flags
     mod.tilt(
         flat,
         pitch,
@@ -366,13 +366,13 @@ def _tilt_compiled(
     )
     if out is not None:
         return out
-    return TiltResult(pitch=pitch, roll=roll, flags=flags)
+    return TiltResult(pitch_rad=pitch, roll_rad=roll, flags=flags)
 
 
 def _check_out(out: TiltResult, a: Array) -> None:
     shape = a.shape[:-1]
     dt = a.dtype
-    for name, want in (("pitch", dt), ("roll", dt), ("flags", np.dtype(np.uint8))):
+    for name, want in (("pitch_rad", dt), ("roll_rad", dt), ("flags", np.dtype(np.uint8))):
         arr = getattr(out, name)
         if not isinstance(arr, np.ndarray) or arr.shape != shape or arr.dtype != want:
             raise ValueError(f"out.{name} must be an array of shape {shape} and dtype {want}")
@@ -421,7 +421,7 @@ def _tilt_reference(
     if np.any(zero):
         pitch = np.where(zero, np.nan, pitch)
         roll = np.where(zero, np.nan, roll)
-    return TiltResult(pitch=pitch, roll=roll, flags=flags)
+    return TiltResult(pitch_rad=pitch, roll_rad=roll, flags=flags)
 
 
 #: Vectors per block of the blocked tilt kernel: its ~6 scratch columns stay in L2 cache.
@@ -442,7 +442,7 @@ def _tilt_blocked(
         pitch, roll = np.empty(n, dt), np.empty(n, dt)
         flags = np.empty(n, np.uint8)
     else:
-        pitch, roll = out.pitch.reshape(-1), out.roll.reshape(-1)
+        pitch, roll = out.pitch_rad.reshape(-1), out.roll_rad.reshape(-1)
         flags = out.flags.reshape(-1)
     lim = float(kw["near_singular_pitch_rad"])
     fast = kw["pitch_formula"] == "atan2" and kw["roll_formula"] == "atan2"
@@ -476,20 +476,20 @@ def _tilt_blocked(
                 if not (p.max() < pitch_cap and p.min() > -pitch_cap):
                     idx = np.flatnonzero(np.abs(p) >= pitch_cap)
                     res = _tilt_reference(blk[idx], **kw)
-                    pitch[s + idx] = res.pitch
-                    roll[s + idx] = res.roll
+                    pitch[s + idx] = res.pitch_rad
+                    roll[s + idx] = res.roll_rad
                     flags[s + idx] = res.flags
                 return
         res = _tilt_reference(blk, **kw)
-        pitch[s:e] = res.pitch
-        roll[s:e] = res.roll
+        pitch[s:e] = res.pitch_rad
+        roll[s:e] = res.roll_rad
         flags[s:e] = res.flags
 
     for_each_span(n, TILT_BLOCK_SAMPLES, workers, body)
     if out is not None:
         return out
     return TiltResult(
-        pitch=pitch.reshape(shape), roll=roll.reshape(shape), flags=flags.reshape(shape)
+        pitch_rad=pitch.reshape(shape), roll_rad=roll.reshape(shape), flags=flags.reshape(shape)
     )
 
 

@@ -45,23 +45,23 @@ def stats_rows(
     sign = PAPER_SIGN if want_paper else MEASURED_MINUS_TRUE
     rows = []
     flat = {
-        "pitch_error_mean_deg": flip * np.rad2deg(stats.pitch_mean).ravel(),
-        "pitch_error_std_deg": np.rad2deg(stats.pitch_std).ravel(),
-        "roll_error_mean_deg": flip * np.rad2deg(stats.roll_mean).ravel(),
-        "roll_error_std_deg": np.rad2deg(stats.roll_std).ravel(),
+        "pitch_error_mean_deg": flip * np.rad2deg(stats.pitch_mean_rad).ravel(),
+        "pitch_error_std_deg": np.rad2deg(stats.pitch_std_rad).ravel(),
+        "roll_error_mean_deg": flip * np.rad2deg(stats.roll_mean_rad).ravel(),
+        "roll_error_std_deg": np.rad2deg(stats.roll_std_rad).ravel(),
     }
     extra = {}
     if (
-        stats.pitch_mean_se is not None
-        and stats.pitch_std_se is not None
-        and stats.roll_mean_se is not None
-        and stats.roll_std_se is not None
+        stats.pitch_mean_se_rad is not None
+        and stats.pitch_std_se_rad is not None
+        and stats.roll_mean_se_rad is not None
+        and stats.roll_std_se_rad is not None
     ):
         extra = {
-            "pitch_error_mean_se_deg": np.rad2deg(stats.pitch_mean_se).ravel(),
-            "pitch_error_std_se_deg": np.rad2deg(stats.pitch_std_se).ravel(),
-            "roll_error_mean_se_deg": np.rad2deg(stats.roll_mean_se).ravel(),
-            "roll_error_std_se_deg": np.rad2deg(stats.roll_std_se).ravel(),
+            "pitch_error_mean_se_deg": np.rad2deg(stats.pitch_mean_se_rad).ravel(),
+            "pitch_error_std_se_deg": np.rad2deg(stats.pitch_std_se_rad).ravel(),
+            "roll_error_mean_se_deg": np.rad2deg(stats.roll_mean_se_rad).ravel(),
+            "roll_error_std_se_deg": np.rad2deg(stats.roll_std_se_rad).ravel(),
         }
     for i, (p, r) in enumerate(zip(pitch_deg.ravel(), roll_deg.ravel())):
         row: dict[str, Any] = {"pitch_deg": float(p), "roll_deg": float(r)}

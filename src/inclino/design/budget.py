@@ -249,7 +249,7 @@ def _angles(
     reading: Array, pitch_formula: PitchFormula, roll_formula: RollFormula
 ) -> tuple[Array, Array]:
     res = tilt(reading, pitch_formula=pitch_formula, roll_formula=roll_formula)
-    return np.asarray(res.pitch, dtype=np.float64), np.asarray(res.roll, dtype=np.float64)
+    return np.asarray(res.pitch_rad, dtype=np.float64), np.asarray(res.roll_rad, dtype=np.float64)
 
 
 def _corner_models(model: SensorModel, term: str, dt_c: float) -> list[SensorModel]:
@@ -306,47 +306,84 @@ def error_budget(
     a = gravity_body(th, ga)
     p0, r0 = _angles(a, pitch_formula, roll_formula)
     dt = envelope.max_temperature_offset_c(model.reference_temperature_c)
+    sys_p, sys_r = _systematic_terms(model, a, p0, r0, dt, pitch_formula, roll_formula)
 
+    _, jp, _ = pitch_derivatives(a, formula=pitch_formula)
+    _, jr, _ = roll_derivatives(a, formula=roll_formula)
+    var, qsys = _reading_variance(model, k)
+    if qsys is not None and np.any(qsys > 0):
+        sys_p["quantization"] = np.abs(jp) @ qsys
+        sys_r["quantization"] = np.abs(jr) @ qsys
+    if model.range_g is not None and model.range_g < 1.0:
+        pc, rc = _angles(np.clip(a, -model.range_g, model.range_g), pitch_formula, roll_formula)
+        sys_p["saturation"] = np.abs(pc - p0)
+        sys_r["saturation"] = np.abs(wrap_angle(rc - r0))
+    noise_p = k * np.sqrt(jp**2 @ var)
+    noise_r = k * np.sqrt(jr**2 @ var)
+    return _combine(
+        model, envelope, confidence, k, pitch_formula, pitch, sys_p, sys_r, noise_p, noise_r
+    )
+
+
+def _systematic_terms(
+    model: SensorModel,
+    a: Array,
+    p0: Array,
+    r0: Array,
+    dt_c: float,
+    pitch_formula: PitchFormula,
+    roll_formula: RollFormula,
+) -> tuple[dict[str, Array], dict[str, Array]]:
+    """Per systematic term, the largest |angle error| over its sign corners at each point of
+    the grid (pitch, roll), the term alone (drifts at T_ref + ``dt_c``)."""
     sys_p: dict[str, Array] = {}
     sys_r: dict[str, Array] = {}
     for term in SYSTEMATIC_TERMS:
-        corners = _corner_models(model, term, dt)
+        corners = _corner_models(model, term, dt_c)
         if not corners:
             continue
         readings = np.stack([c.signal_g(a) for c in corners])
         pc, rc = _angles(readings, pitch_formula, roll_formula)
         sys_p[term] = np.max(np.abs(pc - p0), axis=0)
         sys_r[term] = np.max(np.abs(wrap_angle(rc - r0)), axis=0)
+    return sys_p, sys_r
 
-    _, jp, _ = pitch_derivatives(a, formula=pitch_formula)
-    _, jr, _ = roll_derivatives(a, formula=roll_formula)
-    # Random part of one reading (g_n^2 per axis) and the quantiser's share, per axis the
-    # smaller of two bounds of |Q(y + n) - y| (see the module docstring).
+
+def _reading_variance(model: SensorModel, k: float) -> tuple[Array, Array | None]:
+    """Random part of one reading (g_n^2 per axis) and the quantiser's systematic share
+    (g_n per axis, None without a quantiser): per axis the smaller of two bounds of
+    |Q(y + n) - y| (see the module docstring)."""
     sd = model.reading_noise_std_g
     var = sd**2
     q = model.quantizer
-    if q is not None:
-        s1 = model.sample_noise_std_g
-        lsb = q.step_g
-        qmax = np.array([q.max_mean_error_g(float(s)) for s in s1])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(s1 > 0, var / np.where(s1 > 0, s1**2, 1.0), 0.0)
-        var_dithered = var + ratio * lsb**2 / 12.0
-        staircase = 0.5 * lsb + k * sd <= qmax + k * np.sqrt(var_dithered)
-        qsys = np.where(staircase, 0.5 * lsb, qmax)
-        var = np.where(staircase, var, var_dithered)
-        if np.any(qsys > 0):
-            sys_p["quantization"] = np.abs(jp) @ qsys
-            sys_r["quantization"] = np.abs(jr) @ qsys
-    if model.range_g is not None and model.range_g < 1.0:
-        pc, rc = _angles(np.clip(a, -model.range_g, model.range_g), pitch_formula, roll_formula)
-        sys_p["saturation"] = np.abs(pc - p0)
-        sys_r["saturation"] = np.abs(wrap_angle(rc - r0))
+    if q is None:
+        return var, None
+    s1 = model.sample_noise_std_g
+    lsb = q.step_g
+    qmax = np.array([q.max_mean_error_g(float(s)) for s in s1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(s1 > 0, var / np.where(s1 > 0, s1**2, 1.0), 0.0)
+    var_dithered = var + ratio * lsb**2 / 12.0
+    staircase = 0.5 * lsb + k * sd <= qmax + k * np.sqrt(var_dithered)
+    qsys = np.where(staircase, 0.5 * lsb, qmax)
+    return np.where(staircase, var, var_dithered), qsys
 
-    noise_p = k * np.sqrt(jp**2 @ var)
-    noise_r = k * np.sqrt(jr**2 @ var)
 
-    zero = np.zeros(th.shape)
+def _combine(
+    model: SensorModel,
+    envelope: Envelope,
+    confidence: float,
+    k: float,
+    pitch_formula: PitchFormula,
+    pitch: Array,
+    sys_p: dict[str, Array],
+    sys_r: dict[str, Array],
+    noise_p: Array,
+    noise_r: Array,
+) -> ErrorBudget:
+    """The budget of the terms' maps: worst case = sum of |systematic| + k sigma, RSS =
+    sqrt(sum of squares + (k sigma)^2), each at every grid point, then their maxima."""
+    zero = np.zeros(noise_p.shape)
     sum_p = sum(sys_p.values(), zero)
     sum_r = sum(sys_r.values(), zero)
     sq_p = sum((v * v for v in sys_p.values()), zero)

@@ -75,42 +75,42 @@ class TiltErrorStats:
 
     Attributes
     ----------
-    pitch_mean, pitch_std, roll_mean, roll_std : ndarray, rad
-    pitch_roll_cov : ndarray, rad^2
+    pitch_mean_rad, pitch_std_rad, roll_mean_rad, roll_std_rad : ndarray, rad
+    pitch_roll_cov_rad2 : ndarray, rad^2
         Covariance of pitch and roll error; NaN where the method does not define it.
     method : str
     paper_sign : bool
         True for ``"paper"``: values are true - measured as printed in the paper.
     n_samples : ndarray of int or None
         Monte Carlo: valid draws per point (draws with a NaN angle are excluded).
-    pitch_mean_se, pitch_std_se, roll_mean_se, roll_std_se : ndarray or None, rad
+    pitch_mean_se_rad, pitch_std_se_rad, roll_mean_se_rad, roll_std_se_rad : ndarray or None, rad
         Monte Carlo: standard error of each estimate, sigma / sqrt(n) for a mean and
         sqrt((m4 - s^4) / (4 s^2 n)) for a standard deviation s (m4: the sample's fourth
         central moment; s / sqrt(2 n) for normal errors).
     """
 
-    pitch_mean: Array
-    pitch_std: Array
-    roll_mean: Array
-    roll_std: Array
-    pitch_roll_cov: Array
+    pitch_mean_rad: Array
+    pitch_std_rad: Array
+    roll_mean_rad: Array
+    roll_std_rad: Array
+    pitch_roll_cov_rad2: Array
     method: str
     paper_sign: bool = False
     n_samples: NDArray[np.int64] | None = None
-    pitch_mean_se: Array | None = None
-    pitch_std_se: Array | None = None
-    roll_mean_se: Array | None = None
-    roll_std_se: Array | None = None
+    pitch_mean_se_rad: Array | None = None
+    pitch_std_se_rad: Array | None = None
+    roll_mean_se_rad: Array | None = None
+    roll_std_se_rad: Array | None = None
 
     @property
     def shape(self) -> tuple[int, ...]:
-        return self.pitch_mean.shape
+        return self.pitch_mean_rad.shape
 
     @property
     def pitch_roll_corr(self) -> Array:
         """Correlation coefficient of pitch and roll error."""
         with np.errstate(invalid="ignore", divide="ignore"):
-            return self.pitch_roll_cov / (self.pitch_std * self.roll_std)
+            return self.pitch_roll_cov_rad2 / (self.pitch_std_rad * self.roll_std_rad)
 
 
 def _grid(pitch: ArrayLike, roll: ArrayLike) -> tuple[Array, Array]:
@@ -151,11 +151,11 @@ def _paper(th: Array, ga: Array, error: AccelErrorSource, gravity_g: float) -> T
         roll_std = sigma[..., 1] / gc  # Eq. (10)
     return _first_order_singularity(
         TiltErrorStats(
-            pitch_mean=pitch_mean,
-            pitch_std=pitch_std,
-            roll_mean=roll_mean,
-            roll_std=roll_std,
-            pitch_roll_cov=np.full(th.shape, np.nan),
+            pitch_mean_rad=pitch_mean,
+            pitch_std_rad=pitch_std,
+            roll_mean_rad=roll_mean,
+            roll_std_rad=roll_std,
+            pitch_roll_cov_rad2=np.full(th.shape, np.nan),
             method="paper",
             paper_sign=True,
         ),
@@ -179,11 +179,11 @@ def _linear_reference(
     _, jr, _ = roll_derivatives(a, formula=roll_formula)
     return _first_order_singularity(
         TiltErrorStats(
-            pitch_mean=np.sum(jp * mu, axis=-1),
-            pitch_std=np.sqrt(_quad(jp, cov, jp)),
-            roll_mean=np.sum(jr * mu, axis=-1),
-            roll_std=np.sqrt(_quad(jr, cov, jr)),
-            pitch_roll_cov=_quad(jp, cov, jr),
+            pitch_mean_rad=np.sum(jp * mu, axis=-1),
+            pitch_std_rad=np.sqrt(_quad(jp, cov, jp)),
+            roll_mean_rad=np.sum(jr * mu, axis=-1),
+            roll_std_rad=np.sqrt(_quad(jr, cov, jr)),
+            pitch_roll_cov_rad2=_quad(jp, cov, jr),
             method="linear",
         ),
         th,
@@ -214,11 +214,11 @@ def _exact_reference(
     var_r = _quad(jr, cov, jr) + half_trace(hrs @ hrs)
     cov_pr = _quad(jp, cov, jr) + half_trace(hps @ hrs)
     return TiltErrorStats(
-        pitch_mean=p_m - th + half_trace(hps),
-        pitch_std=np.sqrt(var_p),
-        roll_mean=wrap_angle(r_m - ga) + half_trace(hrs),
-        roll_std=np.sqrt(var_r),
-        pitch_roll_cov=cov_pr,
+        pitch_mean_rad=p_m - th + half_trace(hps),
+        pitch_std_rad=np.sqrt(var_p),
+        roll_mean_rad=wrap_angle(r_m - ga) + half_trace(hrs),
+        roll_std_rad=np.sqrt(var_r),
+        pitch_roll_cov_rad2=cov_pr,
         method="exact",
     )
 
@@ -560,7 +560,13 @@ def _gaussian_block(
                 out[i][bad] = getattr(res, name)
 
 
-_STAT_NAMES = ("pitch_mean", "pitch_std", "roll_mean", "roll_std", "pitch_roll_cov")
+_STAT_NAMES = (
+    "pitch_mean_rad",
+    "pitch_std_rad",
+    "roll_mean_rad",
+    "roll_std_rad",
+    "pitch_roll_cov_rad2",
+)
 
 
 def _analytic_gaussian(
@@ -625,7 +631,7 @@ def _analytic_gaussian(
 
 def _store(stats: TiltErrorStats, out: Array, where: slice | NDArray[np.bool_]) -> None:
     for i, name in enumerate(
-        ("pitch_mean", "pitch_std", "roll_mean", "roll_std", "pitch_roll_cov")
+        ("pitch_mean_rad", "pitch_std_rad", "roll_mean_rad", "roll_std_rad", "pitch_roll_cov_rad2")
     ):
         out[i, where] = getattr(stats, name)
 
@@ -686,11 +692,11 @@ def _analytic(
 
         for_each_span(th1.size, MAP_BLOCK_POINTS, n_workers, body)
     stats = TiltErrorStats(
-        pitch_mean=out[0],
-        pitch_std=out[1],
-        roll_mean=out[2],
-        roll_std=out[3],
-        pitch_roll_cov=out[4],
+        pitch_mean_rad=out[0],
+        pitch_std_rad=out[1],
+        roll_mean_rad=out[2],
+        roll_std_rad=out[3],
+        pitch_roll_cov_rad2=out[4],
         method="exact" if exact else "linear",
     )
     return stats if exact else _first_order_singularity(stats, th)
@@ -715,8 +721,8 @@ def _mc_task(
     a = np.broadcast_to(a_true, (draws,) + a_true.shape)
     reading = error.sample(a, rng)
     res = tilt(reading, pitch_formula=pitch_formula, roll_formula=roll_formula, gravity_g=gravity_g)
-    dp = res.pitch - th - shift_p
-    dr = wrap_angle(res.roll - ga - shift_r)
+    dp = res.pitch_rad - th - shift_p
+    dr = wrap_angle(res.roll_rad - ga - shift_r)
     ok = np.isfinite(dp) & np.isfinite(dr)
     dp = np.where(ok, dp, 0.0)
     dr = np.where(ok, dr, 0.0)
@@ -757,8 +763,8 @@ def _monte_carlo_reference(
         roll_formula=roll_formula,
         gravity_g=gravity_g,
     )
-    shift_p = np.nan_to_num(det.pitch - th1)
-    shift_r = np.nan_to_num(wrap_angle(det.roll - ga1))
+    shift_p = np.nan_to_num(det.pitch_rad - th1)
+    shift_r = np.nan_to_num(wrap_angle(det.roll_rad - ga1))
 
     n_points = th1.size
     draws_per_task = min(samples, 1 << 16)
@@ -946,8 +952,8 @@ def _monte_carlo(
     mean = np.asarray(error.mean_reading(a), dtype=np.float64)
     # Shift the sums by the deterministic error so that they stay well conditioned.
     det = tilt(mean, pitch_formula=pitch_formula, roll_formula=roll_formula, gravity_g=gravity_g)
-    shift_p = np.nan_to_num(det.pitch - th1)
-    shift_r = np.nan_to_num(wrap_angle(det.roll - ga1))
+    shift_p = np.nan_to_num(det.pitch_rad - th1)
+    shift_r = np.nan_to_num(wrap_angle(det.roll_rad - ga1))
     c_p = th1 + shift_p
     c_r = ga1 + shift_r
 
@@ -1123,17 +1129,17 @@ def _mc_stats(acc: Array, shift_p: Array, shift_r: Array, shape: tuple[int, ...]
         m4_r = central4(m_r, s_rr, s_r3, s_r4)
 
         return TiltErrorStats(
-            pitch_mean=(m_p + shift_p).reshape(shape),
-            pitch_std=std_p.reshape(shape),
-            roll_mean=wrap_angle(m_r + shift_r).reshape(shape),
-            roll_std=std_r.reshape(shape),
-            pitch_roll_cov=cov_pr.reshape(shape),
+            pitch_mean_rad=(m_p + shift_p).reshape(shape),
+            pitch_std_rad=std_p.reshape(shape),
+            roll_mean_rad=wrap_angle(m_r + shift_r).reshape(shape),
+            roll_std_rad=std_r.reshape(shape),
+            pitch_roll_cov_rad2=cov_pr.reshape(shape),
             method="monte-carlo",
             n_samples=n.astype(np.int64).reshape(shape),
-            pitch_mean_se=se(std_p).reshape(shape),
-            pitch_std_se=se_std(std_p, m4_p).reshape(shape),
-            roll_mean_se=se(std_r).reshape(shape),
-            roll_std_se=se_std(std_r, m4_r).reshape(shape),
+            pitch_mean_se_rad=se(std_p).reshape(shape),
+            pitch_std_se_rad=se_std(std_p, m4_p).reshape(shape),
+            roll_mean_se_rad=se(std_r).reshape(shape),
+            roll_std_se_rad=se_std(std_r, m4_r).reshape(shape),
         )
 
 
@@ -1157,17 +1163,17 @@ def _first_order_singularity(
 
     return dataclasses.replace(
         stats,
-        roll_mean=mask(stats.roll_mean, np.nan),
-        roll_std=mask(stats.roll_std, np.inf),
-        pitch_roll_cov=mask(stats.pitch_roll_cov, np.nan),
-        pitch_mean=mask(stats.pitch_mean, np.nan) if paper else stats.pitch_mean,
-        pitch_std=mask(stats.pitch_std, np.inf) if paper else stats.pitch_std,
+        roll_mean_rad=mask(stats.roll_mean_rad, np.nan),
+        roll_std_rad=mask(stats.roll_std_rad, np.inf),
+        pitch_roll_cov_rad2=mask(stats.pitch_roll_cov_rad2, np.nan),
+        pitch_mean_rad=mask(stats.pitch_mean_rad, np.nan) if paper else stats.pitch_mean_rad,
+        pitch_std_rad=mask(stats.pitch_std_rad, np.inf) if paper else stats.pitch_std_rad,
     )
 
 
 def propagate(
-    pitch: ArrayLike,
-    roll: ArrayLike,
+    pitch_rad: ArrayLike,
+    roll_rad: ArrayLike,
     error: AccelErrorSource,
     *,
     method: Method = "exact",
@@ -1182,7 +1188,7 @@ def propagate(
 
     Parameters
     ----------
-    pitch, roll : array_like, rad
+    pitch_rad, roll_rad : array_like, rad
         True attitudes, broadcast to the grid's shape; |pitch| <= pi/2.
     error : AccelErrorSource
         The accelerometer's error (e.g. :class:`~inclino.sensor.error_source.GaussianAccelError`).
@@ -1205,7 +1211,7 @@ def propagate(
     -------
     TiltErrorStats
     """
-    th, ga = _grid(pitch, roll)
+    th, ga = _grid(pitch_rad, roll_rad)
     if method == "paper":
         return _paper(th, ga, error, gravity_g)
     if method in ("linear", "exact"):

@@ -347,8 +347,8 @@ def calibration_term(
     stats = propagate(
         th, ga, residual_error_model(calibration), method="linear", pitch_formula=pitch_formula
     )
-    p = k * np.asarray(stats.pitch_std, dtype=np.float64).max(axis=1)
-    r = k * np.asarray(stats.roll_std, dtype=np.float64).max(axis=1)
+    p = k * np.asarray(stats.pitch_std_rad, dtype=np.float64).max(axis=1)
+    r = k * np.asarray(stats.roll_std_rad, dtype=np.float64).max(axis=1)
     return p, r
 
 

@@ -223,10 +223,10 @@ class ExperimentAnalysis:
                 p = c.predicted
                 row.update(
                     {
-                        "model_pitch_error_mean_deg": float(d(p.pitch_mean[i])),
-                        "model_pitch_error_std_deg": float(d(p.pitch_std[i])),
-                        "model_roll_error_mean_deg": float(d(p.roll_mean[i])),
-                        "model_roll_error_std_deg": float(d(p.roll_std[i])),
+                        "model_pitch_error_mean_deg": float(d(p.pitch_mean_rad[i])),
+                        "model_pitch_error_std_deg": float(d(p.pitch_std_rad[i])),
+                        "model_roll_error_mean_deg": float(d(p.roll_mean_rad[i])),
+                        "model_roll_error_std_deg": float(d(p.roll_std_rad[i])),
                         "pitch_mean_z": float(c.pitch_mean_z[i]),
                         "roll_mean_z": float(c.roll_mean_z[i]),
                         "pitch_mean_p": float(c.pitch_mean_p[i]),
@@ -489,7 +489,7 @@ def position_stats(
         else:
             a = chunk.accel_g()
         m = a.shape[0]
-        if buf is None or buf.pitch.size < m:
+        if buf is None or buf.pitch_rad.size < m:
             buf = TiltResult(np.empty(m), np.empty(m), np.empty(m, dtype=np.uint8))
             ref_buf = np.empty((2, m))
         # one thread: on a chunk of 64 k samples, starting threads costs more than it saves
@@ -498,12 +498,12 @@ def position_stats(
             pitch_formula=pitch_formula,
             roll_formula=roll_formula,
             workers=1,
-            out=TiltResult(buf.pitch[:m], buf.roll[:m], buf.flags[:m]),
+            out=TiltResult(buf.pitch_rad[:m], buf.roll_rad[:m], buf.flags[:m]),
         )
         ref_p = np.deg2rad(chunk.ref_pitch_deg, out=ref_buf[0, :m])
         ref_r = np.deg2rad(chunk.ref_roll_deg, out=ref_buf[1, :m])
-        err_p = np.subtract(res.pitch, ref_p, out=ref_p)
-        np.subtract(res.roll, ref_r, out=ref_r)
+        err_p = np.subtract(res.pitch_rad, ref_p, out=ref_p)
+        np.subtract(res.roll_rad, ref_r, out=ref_r)
         err_r = wrap_angle(ref_r)
         # a sum of angles is finite when every one is (no overflow): the mask only if not
         if math.isfinite(float(err_p.sum()) + float(err_r.sum())):
@@ -621,14 +621,16 @@ def compare_with_model(
     n = stats.n.astype(np.float64)
     tau2 = table_accuracy_rad**2
     with np.errstate(invalid="ignore", divide="ignore"):
-        zp = (stats.pitch_error_mean - pred.pitch_mean) / np.sqrt(pred.pitch_std**2 / n + tau2)
-        zr = wrap_angle(stats.roll_error_mean - pred.roll_mean) / np.sqrt(
-            pred.roll_std**2 / n + tau2
+        zp = (stats.pitch_error_mean - pred.pitch_mean_rad) / np.sqrt(
+            pred.pitch_std_rad**2 / n + tau2
+        )
+        zr = wrap_angle(stats.roll_error_mean - pred.roll_mean_rad) / np.sqrt(
+            pred.roll_std_rad**2 / n + tau2
         )
         pmp = 2 * sps.norm.sf(np.abs(zp))
         pmr = 2 * sps.norm.sf(np.abs(zr))
-        xp = (n - 1) * stats.pitch_error_std**2 / pred.pitch_std**2
-        xr = (n - 1) * stats.roll_error_std**2 / pred.roll_std**2
+        xp = (n - 1) * stats.pitch_error_std**2 / pred.pitch_std_rad**2
+        xr = (n - 1) * stats.roll_error_std**2 / pred.roll_std_rad**2
         psp = 2 * np.minimum(sps.chi2.cdf(xp, n - 1), sps.chi2.sf(xp, n - 1))
         psr = 2 * np.minimum(sps.chi2.cdf(xr, n - 1), sps.chi2.sf(xr, n - 1))
     ps = np.stack([pmp, pmr, psp, psr])

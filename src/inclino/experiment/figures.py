@@ -123,7 +123,7 @@ def experiment_figures(analysis: ExperimentAnalysis) -> list[ExperimentFigure]:
                         pitch,
                         s.pitch_error_mean,
                         s.pitch_mean_ci,
-                        None if c is None else c.predicted.pitch_mean,
+                        None if c is None else c.predicted.pitch_mean_rad,
                     ),
                     curve(
                         "std",
@@ -131,7 +131,7 @@ def experiment_figures(analysis: ExperimentAnalysis) -> list[ExperimentFigure]:
                         pitch,
                         s.pitch_error_std,
                         s.pitch_std_ci,
-                        None if c is None else c.predicted.pitch_std,
+                        None if c is None else c.predicted.pitch_std_rad,
                     ),
                 ),
             )
@@ -155,7 +155,7 @@ def experiment_figures(analysis: ExperimentAnalysis) -> list[ExperimentFigure]:
                         roll,
                         s.roll_error_mean,
                         s.roll_mean_ci,
-                        None if c is None else c.predicted.roll_mean,
+                        None if c is None else c.predicted.roll_mean_rad,
                     )
                     for p, m in groups
                 ),
@@ -174,7 +174,7 @@ def experiment_figures(analysis: ExperimentAnalysis) -> list[ExperimentFigure]:
                         roll,
                         s.roll_error_std,
                         s.roll_std_ci,
-                        None if c is None else c.predicted.roll_std,
+                        None if c is None else c.predicted.roll_std_rad,
                     )
                     for p, m in groups
                 ),

@@ -561,10 +561,10 @@ def _curve_rms(stats: PositionStats, comparison: ModelComparison) -> dict[str, f
     pred = comparison.predicted
     out = {}
     for name, meas, model in (
-        ("pitch_error_mean", stats.pitch_error_mean, pred.pitch_mean),
-        ("pitch_error_std", stats.pitch_error_std, pred.pitch_std),
-        ("roll_error_mean", stats.roll_error_mean, pred.roll_mean),
-        ("roll_error_std", stats.roll_error_std, pred.roll_std),
+        ("pitch_error_mean", stats.pitch_error_mean, pred.pitch_mean_rad),
+        ("pitch_error_std", stats.pitch_error_std, pred.pitch_std_rad),
+        ("roll_error_mean", stats.roll_error_mean, pred.roll_mean_rad),
+        ("roll_error_std", stats.roll_error_std, pred.roll_std_rad),
     ):
         d = meas - model
         if name == "roll_error_mean":

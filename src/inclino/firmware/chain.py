@@ -331,8 +331,8 @@ def reference_blocks(config: FirmwareConfig, counts: ArrayLike) -> BlockResults:
         sp = sr = np.full(c.shape[0], np.nan)
     return BlockResults(
         mean_g,
-        np.asarray(t.pitch, dtype=np.float64),
-        np.asarray(t.roll, dtype=np.float64),
+        np.asarray(t.pitch_rad, dtype=np.float64),
+        np.asarray(t.roll_rad, dtype=np.float64),
         sp,
         sr,
         flags,

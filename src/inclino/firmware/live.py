@@ -204,7 +204,7 @@ class HostTilt:
                 method="linear",
                 pitch_formula=self.config.pitch_formula,
             )
-            sp, sr = float(stats.pitch_std[0]), float(stats.roll_std[0])
+            sp, sr = float(stats.pitch_std_rad[0]), float(stats.roll_std_rad[0])
         t0 = self._t0_s if self._t0_s is not None else host_time_s
         rec = LiveRecord(
             host_time_s,

@@ -1103,7 +1103,7 @@ def _experiment_calibration(study: Study) -> Section | None:
         if an.comparison is not None:
             ax.plot(
                 x,
-                np.rad2deg(an.comparison.predicted.pitch_mean),
+                np.rad2deg(an.comparison.predicted.pitch_mean_rad),
                 "--",
                 color=color,
                 lw=1,
