@@ -176,7 +176,7 @@ class ErrorBudget:
         Each term alone, its maximum over the envelope.
     pitch_worst_rad, roll_worst_rad, pitch_rss_rad, roll_rss_rad : float
         The combined error, maximised over the envelope.
-    pitch_grid_rad : (n,) ; pitch_curves, roll_curves : dict name -> (n,)
+    pitch_grid_rad : (n,) ; pitch_curves_rad, roll_curves_rad : dict name -> (n,), rad
         Per pitch, the maximum over roll of each term and of both totals (for the figure).
     """
 
@@ -191,8 +191,8 @@ class ErrorBudget:
     pitch_rss_rad: float
     roll_rss_rad: float
     pitch_grid_rad: Array
-    pitch_curves: dict[str, Array] = field(default_factory=dict)
-    roll_curves: dict[str, Array] = field(default_factory=dict)
+    pitch_curves_rad: dict[str, Array] = field(default_factory=dict)
+    roll_curves_rad: dict[str, Array] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
 
     def total(self, combine: Combine = "worst") -> tuple[float, float]:
@@ -417,8 +417,8 @@ def _combine(
         pitch_rss_rad=float(rss_p.max()),
         roll_rss_rad=float(rss_r.max()),
         pitch_grid_rad=pitch,
-        pitch_curves=pitch_curves,
-        roll_curves=roll_curves,
+        pitch_curves_rad=pitch_curves,
+        roll_curves_rad=roll_curves,
         notes=notes,
     )
 
@@ -465,8 +465,8 @@ def plot_budget(budget: ErrorBudget, path: str | None = None, *, stacked: bool =
     )
     x = np.degrees(budget.pitch_grid_rad)
     for ax, curves, what in (
-        (ax_p, budget.pitch_curves, "pitch"),
-        (ax_r, budget.roll_curves, "roll"),
+        (ax_p, budget.pitch_curves_rad, "pitch"),
+        (ax_r, budget.roll_curves_rad, "roll"),
     ):
         for name, c in curves.items():
             style = "-" if name in ("worst case", "RSS") else "--"

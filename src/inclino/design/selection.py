@@ -361,7 +361,7 @@ def _with_calibration(
     over roll) are added (or root-sum-squared) at each pitch and maximised over pitch: an
     upper bound of the per-attitude combination, exact where both peak at the same roll.
     """
-    pc, rc = dict(budget.pitch_curves), dict(budget.roll_curves)
+    pc, rc = dict(budget.pitch_curves_rad), dict(budget.roll_curves_rad)
     worst_p, worst_r = pc["worst case"] + cal_p, rc["worst case"] + cal_r
     rss_p, rss_r = np.hypot(pc["RSS"], cal_p), np.hypot(rc["RSS"], cal_r)
     pc.update({"calibration": cal_p, "worst case": worst_p, "RSS": rss_p})
@@ -374,8 +374,8 @@ def _with_calibration(
         roll_worst_rad=float(worst_r.max()),
         pitch_rss_rad=float(rss_p.max()),
         roll_rss_rad=float(rss_r.max()),
-        pitch_curves=pc,
-        roll_curves=rc,
+        pitch_curves_rad=pc,
+        roll_curves_rad=rc,
         notes=budget.notes + (note,),
     )
 
