@@ -44,7 +44,6 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..units import G_N_MPS2
 from .catalog import Figure, PartSpec
 from .model import BIAS_INSTABILITY_FACTOR, AdcChain, SensorModel
 
@@ -64,6 +63,8 @@ DEFAULT_ANALOG_SUPPLY_V: float = 3.0
 DEFAULT_BANDWIDTH_HZ: float = 50.0
 #: Smallest full scale chosen for tilt sensing (g_n).
 MIN_RANGE_G: float = 1.5
+
+_MPS2_PER_G = 9.80665
 
 
 def _axes3(fig: Figure, axes: int) -> tuple[np.ndarray, str]:
@@ -293,7 +294,7 @@ def sensor_from_part(
     elif vrw is not None:
         vals, two = _axes3(vrw, part.axes)
         # Allan sigma = N / sqrt(tau) (IEEE 952) = ND_one-sided / sqrt(2 tau).
-        kw["noise_density_g_per_rthz"] = vals / 60.0 / G_N_MPS2 * math.sqrt(2.0)
+        kw["noise_density_g_per_rthz"] = vals / 60.0 / _MPS2_PER_G * math.sqrt(2.0)
         notes.append(_describe("velocity_random_walk_mps_per_rth", vrw) + " as white noise" + two)
 
     bi = fig("bias_instability_ug")
