@@ -10,8 +10,10 @@ so that the whole file runs in well under a minute on two cores.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import socket
 import subprocess
 import sys
 import time
@@ -272,9 +274,15 @@ def _broken_copy(fleet: Path, dst: Path) -> Path:
 def test_local_cluster_run(tmp_path: Path, fleet: Path) -> None:
     root = _broken_copy(fleet, tmp_path / "root")
     lines: list[str] = []
-    res = run_fleet(
-        find_devices(root), tmp_path / "out", workers=2, task_rows=65536, progress=lines.append
-    )
+    # dask's default dashboard port taken (by another run, say): the run must not mind
+    with contextlib.ExitStack() as stack:
+        port = stack.enter_context(socket.socket())
+        with contextlib.suppress(OSError):  # already taken: the same condition
+            port.bind(("", 8787))
+            port.listen()
+        res = run_fleet(
+            find_devices(root), tmp_path / "out", workers=2, task_rows=65536, progress=lines.append
+        )
     s = res.summary
     first = sorted(p.name for p in root.iterdir() if p.is_dir())[0]
     assert list(s["failed_files"]) == [f"{first}/day-001.csv"]
