@@ -21,13 +21,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .design.propagation import TiltErrorStats, propagate
+from .experiment.protocol import PAPER_ROLL_SWEEP_PITCHES_DEG
 from .io.atomic import atomic_output, atomic_path, check_output
 from .random import RngLike, spawn
 from .sensor.error_source import AccelErrorSource, GaussianAccelError
 
 __all__ = [
     "PAPER_FIGURE_NAMES",
-    "PAPER_ROLL_PITCHES_DEG",
     "PAPER_SIGN_LABEL",
     "FigureData",
     "paper_study",
@@ -38,9 +38,6 @@ __all__ = [
 PAPER_SIGN_LABEL = "true - measured (paper's sign)"
 #: The figures :func:`paper_study` makes, in order (their file names).
 PAPER_FIGURE_NAMES: tuple[str, ...] = ("fig3", "fig4", "fig5", "fig6", "pitch-formulas")
-
-#: Pitches of the roll figures (deg): the paper's roll experiment settings (Section 4.2).
-PAPER_ROLL_PITCHES_DEG: tuple[float, ...] = (0.0, 10.0, 20.0, 40.0, 60.0)
 
 Array = NDArray[np.float64]
 
@@ -180,9 +177,9 @@ def _roll_figures(
     err: AccelErrorSource, samples: int, gen: np.random.Generator, step_deg: float
 ) -> list[FigureData]:
     """Figs 5 and 6: mean (paper's sign) and sigma of roll error, roll 0..360 deg, at each
-    of ``PAPER_ROLL_PITCHES_DEG``."""
+    of ``PAPER_ROLL_SWEEP_PITCHES_DEG`` (the paper's roll experiment, Section 4.2)."""
     roll = np.arange(0.0, 360.0 + 1e-9, step_deg)
-    pitches = np.array(PAPER_ROLL_PITCHES_DEG)
+    pitches = np.array(PAPER_ROLL_SWEEP_PITCHES_DEG)
     gp, gr = np.meshgrid(pitches, roll, indexing="ij")
     s = _four_methods(gp, gr, err, samples, gen)
     mc = s["monte-carlo"]
