@@ -108,34 +108,12 @@ def simulate_fleet(
     fmt : {"parquet", "csv"}
     rng : Generator, int or None
     """
-    if devices < 1 or not (days > 0) or not (rate_hz > 0):
-        raise InputError("simulate needs devices >= 1, days > 0 and rate > 0")
-    n_changed = steps + creeps + bias_jumps + stuck
-    if min(steps, creeps, bias_jumps, stuck) < 0 or n_changed > devices:
-        raise InputError(
-            f"{n_changed} devices with a change (steps + creeps + bias jumps + stuck) "
-            f"do not fit in a fleet of {devices}"
-        )
-    if fmt not in ("parquet", "csv"):
-        raise InputError(f"unknown format {fmt!r}; use parquet or csv")
-    n_total = int(round(days * _DAY_S * rate_hz))
-    if n_total * devices > 2_000_000_000:
-        raise InputError(f"{n_total * devices:.3g} samples is too many for a simulation")
-    root = Path(out)
-    if root.exists() and (not root.is_dir() or (any(root.iterdir()) and not force)):
-        raise InputError(f"{root}: exists and is not an empty folder; use --force or another --out")
-    root.mkdir(parents=True, exist_ok=True)
+    n_total, root = _check_request(
+        out, devices, days, rate_hz, (steps, creeps, bias_jumps, stuck), fmt, force
+    )
     gen = as_generator(rng)
     base = load_sensor(part)
-    nd = float(
-        np.max(
-            base.noise_density_g_per_rthz
-            if base.noise_density_g_per_rthz is not None
-            else base.white_noise_std_g / math.sqrt(rate_hz / 2.0)
-        )
-    )
-    if nd <= 0:
-        raise InputError(f"part {part!r} has no noise figure: the simulation needs one")
+    nd = _noise_density_g_per_rthz(base, rate_hz, part)
     b_flicker = bias_instability_ug * 1e-6
     r0 = residual_fraction * np.asarray(base.bias_tc_g_per_c)
     kinds = ["step"] * steps + ["creep"] * creeps + ["bias_jump"] * bias_jumps
@@ -148,139 +126,21 @@ def simulate_fleet(
         dev = f"dev-{d:03d}"
         folder = root / dev
         folder.mkdir(exist_ok=True)
-        info: dict[str, Any] = {"kind": kind}
-        bias = _signed_uniform(gen, np.asarray(base.bias_g))
-        scale = _signed_uniform(gen, np.asarray(base.scale_error))
-        tc = _signed_uniform(gen, np.asarray(base.bias_tc_g_per_c))
-        stc = _signed_uniform(gen, np.asarray(base.scale_tc_per_c))
-        true_cal = CalibrationResult(
-            bias=bias,
-            matrix=np.diag(1.0 / (1.0 + scale)),
-            unit_in="g",
-            unit_out="g",
-            method="simulated",
-            gravity=1.0,
-            residual_rms=0.0,
-            parameter_covariance=np.zeros((12, 12)),
-            temperature=TemperatureModel(
-                reference_c=25.0, bias_coeffs=tc[None, :], scale_coeffs=-stc[None, :]
-            ),
+        true_cal = _write_device_models(
+            gen, base, dev, folder, nd, b_flicker, r0, rate_hz, bias_instability_ug
         )
-        # What the calibration got: exact, but for its bias temperature coefficient.
-        est = TemperatureModel(
-            reference_c=25.0,
-            bias_coeffs=(tc + gen.normal(0.0, 1.0, 3) * r0)[None, :],
-            scale_coeffs=-stc[None, :],
-        )
-        cal = CalibrationResult(
-            bias=bias,
-            matrix=true_cal.matrix,
-            unit_in="g",
-            unit_out="g",
-            method="simulated",
-            gravity=1.0,
-            residual_rms=0.0,
-            parameter_covariance=np.zeros((12, 12)),
-            temperature=est,
-        )
-        cal.save(folder / "calibration.json")
-        save_sensor(
-            SensorModel(
-                name=f"{base.name} (simulated {dev}, calibrated)",
-                noise_density_g_per_rthz=np.full(3, nd),
-                bandwidth_hz=rate_hz / 2.0,
-                enbw_factor=1.0,
-                bias_instability_g=np.full(3, b_flicker),
-                bias_tc_g_per_c=r0,
-                reference_temperature_c=25.0,
-                notes=(
-                    f"noise density of {base.name}; bias instability {bias_instability_ug} ug "
-                    "(a simulation parameter); bias_tc_g_per_c is the residual the "
-                    "calibration's temperature model leaves",
-                ),
-            ),
-            folder / "sensor.toml",
-        )
-        pitch0 = float(gen.uniform(10.0, 40.0) * gen.choice([-1.0, 1.0]))
-        roll0 = float(gen.uniform(10.0, 40.0) * gen.choice([-1.0, 1.0]))
-        t0c, amp, phase = gen.uniform(8.0, 20.0), gen.uniform(4.0, 8.0), gen.uniform(0, 2 * np.pi)
-        info.update(mount_pitch_deg=pitch0, mount_roll_deg=roll0)
-        when = float(gen.uniform(0.1, 0.9) * duration)
-        if kind == "step":
-            dp, dr = gen.uniform(0.02, 0.2, 2) * gen.choice([-1.0, 1.0], 2)
-            info.update(t_s=when, d_pitch_deg=float(dp), d_roll_deg=float(dr))
-        elif kind == "creep":
-            info.update(t_s=when, pitch_deg_per_day=float(gen.uniform(0.02, 0.1)))
-        elif kind == "bias_jump":
-            axis = int(gen.integers(3))
-            info.update(
-                t_s=when,
-                axis="xyz"[axis],
-                bias_jump_g=float(gen.uniform(1e-3, 5e-3) * gen.choice([-1.0, 1.0])),
-            )
-        elif kind == "stuck":
-            info.update(t_s=when, axis="xyz"[int(gen.integers(3))])
-        truth[dev] = info
+        device = _draw_device(gen, kind, duration)
+        truth[dev] = device.info
+        flicker, coarse_hz = _flicker_series(gen, duration, rate_hz, b_flicker)
         frozen: float | None = None
-        # The flicker over the whole record, continuous across files, drawn at a coarse
-        # rate (at most 1 Hz; the averaging windows see its low frequencies only) and held
-        # over each coarse step; the white noise is drawn per file at the full rate.
-        coarse_hz = min(rate_hz, 1.0, _FLICKER_POINTS / duration)
-        n_coarse = int(math.ceil(duration * coarse_hz)) + 1
-        flicker = np.stack(
-            [
-                simulate_noise(n_coarse, coarse_hz, bias_instability=b_flicker, rng=gen)
-                if b_flicker > 0
-                else np.zeros(n_coarse)
-                for _ in range(3)
-            ],
-            axis=1,
-        )
         n_days = int(math.ceil(n_total / (_DAY_S * rate_hz)))
         for day in range(n_days):
             lo = int(round(day * _DAY_S * rate_hz))
             hi = min(n_total, int(round((day + 1) * _DAY_S * rate_hz)))
-            t = np.arange(lo, hi, dtype=np.float64) / rate_hz
-            temp = t0c + amp * np.sin(2.0 * np.pi * t / _DAY_S + phase)
-            temp = temp + gen.normal(0.0, 0.02, t.size)
-            pitch = np.full(t.size, pitch0)
-            roll = np.full(t.size, roll0)
-            if kind == "step":
-                after = t >= when
-                pitch[after] += info["d_pitch_deg"]
-                roll[after] += info["d_roll_deg"]
-            elif kind == "creep":
-                pitch += info["pitch_deg_per_day"] * np.maximum(0.0, t - when) / _DAY_S
-            a_true = gravity_body(np.deg2rad(pitch), np.deg2rad(roll))
-            raw = true_cal.raw_from_true(a_true, temp)
-            raw += flicker[np.minimum((t * coarse_hz).astype(np.int64), n_coarse - 1)]
-            for i in range(3):
-                raw[:, i] += simulate_noise(t.size, rate_hz, noise_density_per_rthz=nd, rng=gen)
-            if kind == "bias_jump":
-                raw[t >= when, "xyz".index(info["axis"])] += info["bias_jump_g"]
-            elif kind == "stuck":
-                i = "xyz".index(info["axis"])
-                hit = np.flatnonzero(t >= when)
-                if hit.size:
-                    if frozen is None:
-                        frozen = float(raw[hit[0], i])
-                    raw[hit, i] = frozen
-            path = folder / f"day-{day:03d}.{fmt}"
-            with RecordingWriter(
-                path,
-                columns=("t", "ax", "ay", "az", "temperature_c"),
-                unit="g",
-                metadata={"sensor": f"{base.name} (simulated)", "sample_rate_hz": rate_hz},
-            ) as w:
-                w.write(
-                    {
-                        "t": t,
-                        "ax": raw[:, 0],
-                        "ay": raw[:, 1],
-                        "az": raw[:, 2],
-                        "temperature_c": temp,
-                    }
-                )
+            frozen = _write_day(
+                gen, folder / f"day-{day:03d}.{fmt}", base.name, device, true_cal,
+                flicker, coarse_hz, lo, hi, rate_hz, nd, frozen,
+            )  # fmt: skip
     meta = {
         "format_version": 1,
         "part": base.name,
@@ -295,6 +155,239 @@ def simulate_fleet(
         root / "truth.json", json.dumps(result.to_dict(), indent=2) + "\n", force=True
     )
     return result
+
+
+def _check_request(
+    out: str | Path,
+    devices: int,
+    days: float,
+    rate_hz: float,
+    changed: tuple[int, int, int, int],
+    fmt: str,
+    force: bool,
+) -> tuple[int, Path]:
+    """The samples per device and the created root folder, or InputError for a request
+    that cannot be simulated (``changed``: steps, creeps, bias jumps, stuck)."""
+    if devices < 1 or not (days > 0) or not (rate_hz > 0):
+        raise InputError("simulate needs devices >= 1, days > 0 and rate > 0")
+    n_changed = sum(changed)
+    if min(changed) < 0 or n_changed > devices:
+        raise InputError(
+            f"{n_changed} devices with a change (steps + creeps + bias jumps + stuck) "
+            f"do not fit in a fleet of {devices}"
+        )
+    if fmt not in ("parquet", "csv"):
+        raise InputError(f"unknown format {fmt!r}; use parquet or csv")
+    n_total = int(round(days * _DAY_S * rate_hz))
+    if n_total * devices > 2_000_000_000:
+        raise InputError(f"{n_total * devices:.3g} samples is too many for a simulation")
+    root = Path(out)
+    if root.exists() and (not root.is_dir() or (any(root.iterdir()) and not force)):
+        raise InputError(f"{root}: exists and is not an empty folder; use --force or another --out")
+    root.mkdir(parents=True, exist_ok=True)
+    return n_total, root
+
+
+def _noise_density_g_per_rthz(base: SensorModel, rate_hz: float, part: str) -> float:
+    """The part's largest noise density (g_n/sqrt(Hz)), from its white noise if it gives
+    no density."""
+    nd = float(
+        np.max(
+            base.noise_density_g_per_rthz
+            if base.noise_density_g_per_rthz is not None
+            else base.white_noise_std_g / math.sqrt(rate_hz / 2.0)
+        )
+    )
+    if nd <= 0:
+        raise InputError(f"part {part!r} has no noise figure: the simulation needs one")
+    return nd
+
+
+def _write_device_models(
+    gen: np.random.Generator,
+    base: SensorModel,
+    dev: str,
+    folder: Path,
+    nd: float,
+    b_flicker: float,
+    r0: np.ndarray,
+    rate_hz: float,
+    bias_instability_ug: float,
+) -> CalibrationResult:
+    """Draw the device's true calibration; write what its calibration got
+    (``calibration.json``: exact but for the bias temperature coefficient, off by
+    N(0, r0)) and its noise and residual model (``sensor.toml``). Returns the truth."""
+    bias = _signed_uniform(gen, np.asarray(base.bias_g))
+    scale = _signed_uniform(gen, np.asarray(base.scale_error))
+    tc = _signed_uniform(gen, np.asarray(base.bias_tc_g_per_c))
+    stc = _signed_uniform(gen, np.asarray(base.scale_tc_per_c))
+    true_cal = CalibrationResult(
+        bias=bias,
+        matrix=np.diag(1.0 / (1.0 + scale)),
+        unit_in="g",
+        unit_out="g",
+        method="simulated",
+        gravity=1.0,
+        residual_rms=0.0,
+        parameter_covariance=np.zeros((12, 12)),
+        temperature=TemperatureModel(
+            reference_c=25.0, bias_coeffs=tc[None, :], scale_coeffs=-stc[None, :]
+        ),
+    )
+    # What the calibration got: exact, but for its bias temperature coefficient.
+    est = TemperatureModel(
+        reference_c=25.0,
+        bias_coeffs=(tc + gen.normal(0.0, 1.0, 3) * r0)[None, :],
+        scale_coeffs=-stc[None, :],
+    )
+    cal = CalibrationResult(
+        bias=bias,
+        matrix=true_cal.matrix,
+        unit_in="g",
+        unit_out="g",
+        method="simulated",
+        gravity=1.0,
+        residual_rms=0.0,
+        parameter_covariance=np.zeros((12, 12)),
+        temperature=est,
+    )
+    cal.save(folder / "calibration.json")
+    save_sensor(
+        SensorModel(
+            name=f"{base.name} (simulated {dev}, calibrated)",
+            noise_density_g_per_rthz=np.full(3, nd),
+            bandwidth_hz=rate_hz / 2.0,
+            enbw_factor=1.0,
+            bias_instability_g=np.full(3, b_flicker),
+            bias_tc_g_per_c=r0,
+            reference_temperature_c=25.0,
+            notes=(
+                f"noise density of {base.name}; bias instability {bias_instability_ug} ug "
+                "(a simulation parameter); bias_tc_g_per_c is the residual the "
+                "calibration's temperature model leaves",
+            ),
+        ),
+        folder / "sensor.toml",
+    )
+    return true_cal
+
+
+@dataclass(frozen=True)
+class _Device:
+    """One device's drawn truth: ``info`` (its truth.json entry), mounting attitude (deg),
+    daily temperature cycle T0 + A sin(2 pi t / 86400 + phi) and the change's time (s)."""
+
+    info: dict[str, Any]
+    pitch0_deg: float
+    roll0_deg: float
+    temp_mean_c: float
+    temp_amp_c: float
+    temp_phase_rad: float
+    when_s: float
+
+
+def _draw_device(gen: np.random.Generator, kind: str, duration_s: float) -> _Device:
+    """Mounting, temperature cycle, and the change of ``kind`` (when, how much)."""
+    info: dict[str, Any] = {"kind": kind}
+    pitch0 = float(gen.uniform(10.0, 40.0) * gen.choice([-1.0, 1.0]))
+    roll0 = float(gen.uniform(10.0, 40.0) * gen.choice([-1.0, 1.0]))
+    t0c, amp, phase = gen.uniform(8.0, 20.0), gen.uniform(4.0, 8.0), gen.uniform(0, 2 * np.pi)
+    info.update(mount_pitch_deg=pitch0, mount_roll_deg=roll0)
+    when = float(gen.uniform(0.1, 0.9) * duration_s)
+    if kind == "step":
+        dp, dr = gen.uniform(0.02, 0.2, 2) * gen.choice([-1.0, 1.0], 2)
+        info.update(t_s=when, d_pitch_deg=float(dp), d_roll_deg=float(dr))
+    elif kind == "creep":
+        info.update(t_s=when, pitch_deg_per_day=float(gen.uniform(0.02, 0.1)))
+    elif kind == "bias_jump":
+        axis = int(gen.integers(3))
+        info.update(
+            t_s=when,
+            axis="xyz"[axis],
+            bias_jump_g=float(gen.uniform(1e-3, 5e-3) * gen.choice([-1.0, 1.0])),
+        )
+    elif kind == "stuck":
+        info.update(t_s=when, axis="xyz"[int(gen.integers(3))])
+    return _Device(info, pitch0, roll0, t0c, amp, phase, when)
+
+
+def _flicker_series(
+    gen: np.random.Generator, duration_s: float, rate_hz: float, b_flicker: float
+) -> tuple[np.ndarray, float]:
+    """The flicker over the whole record, continuous across files, drawn at a coarse rate
+    (at most 1 Hz; the averaging windows see its low frequencies only) and held over each
+    coarse step (the white noise is drawn per file at the full rate). Returns the (n, 3)
+    series and its rate (Hz)."""
+    coarse_hz = min(rate_hz, 1.0, _FLICKER_POINTS / duration_s)
+    n_coarse = int(math.ceil(duration_s * coarse_hz)) + 1
+    flicker = np.stack(
+        [
+            simulate_noise(n_coarse, coarse_hz, bias_instability=b_flicker, rng=gen)
+            if b_flicker > 0
+            else np.zeros(n_coarse)
+            for _ in range(3)
+        ],
+        axis=1,
+    )
+    return flicker, coarse_hz
+
+
+def _write_day(
+    gen: np.random.Generator,
+    path: Path,
+    part_name: str,
+    device: _Device,
+    true_cal: CalibrationResult,
+    flicker: np.ndarray,
+    coarse_hz: float,
+    lo: int,
+    hi: int,
+    rate_hz: float,
+    nd: float,
+    frozen: float | None,
+) -> float | None:
+    """Samples ``lo:hi`` of the device's record into one recording file: the attitude (with
+    its step or creep), raw = the true calibration's reading at the day's temperature, plus
+    flicker and white noise, then a bias jump or a stuck axis. Returns the stuck axis's
+    frozen value (kept from the day it first froze)."""
+    kind, info = device.info["kind"], device.info
+    when = device.when_s
+    n_coarse = flicker.shape[0]
+    t = np.arange(lo, hi, dtype=np.float64) / rate_hz
+    temp = device.temp_mean_c + device.temp_amp_c * np.sin(
+        2.0 * np.pi * t / _DAY_S + device.temp_phase_rad
+    )
+    temp = temp + gen.normal(0.0, 0.02, t.size)
+    pitch = np.full(t.size, device.pitch0_deg)
+    roll = np.full(t.size, device.roll0_deg)
+    if kind == "step":
+        after = t >= when
+        pitch[after] += info["d_pitch_deg"]
+        roll[after] += info["d_roll_deg"]
+    elif kind == "creep":
+        pitch += info["pitch_deg_per_day"] * np.maximum(0.0, t - when) / _DAY_S
+    a_true = gravity_body(np.deg2rad(pitch), np.deg2rad(roll))
+    raw = true_cal.raw_from_true(a_true, temp)
+    raw += flicker[np.minimum((t * coarse_hz).astype(np.int64), n_coarse - 1)]
+    for i in range(3):
+        raw[:, i] += simulate_noise(t.size, rate_hz, noise_density_per_rthz=nd, rng=gen)
+    if kind == "bias_jump":
+        raw[t >= when, "xyz".index(info["axis"])] += info["bias_jump_g"]
+    elif kind == "stuck":
+        i = "xyz".index(info["axis"])
+        hit = np.flatnonzero(t >= when)
+        if hit.size:
+            if frozen is None:
+                frozen = float(raw[hit[0], i])
+            raw[hit, i] = frozen
+    with RecordingWriter(
+        path,
+        columns=("t", "ax", "ay", "az", "temperature_c"),
+        unit="g",
+        metadata={"sensor": f"{part_name} (simulated)", "sample_rate_hz": rate_hz},
+    ) as w:
+        w.write({"t": t, "ax": raw[:, 0], "ay": raw[:, 1], "az": raw[:, 2], "temperature_c": temp})
+    return frozen
 
 
 def score(
