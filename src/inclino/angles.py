@@ -540,27 +540,14 @@ def iter_tilt(
         calibration's unit (median |a_cal| far from 1 g), bad options, no usable sample
         (at the end: the message says why).
     """
-    if formula not in ("atan2", "asin"):
-        raise InputError(f"unknown pitch formula {formula!r}; use 'atan2' or 'asin'")
-    if average_s is not None and average_samples is not None:
-        raise InputError("give --average SECONDS or --average-samples N, not both")
-    if average_s is not None and not (math.isfinite(average_s) and average_s > 0):
-        raise InputError(f"--average must be a duration > 0 s, got {average_s!r}")
-    if average_samples is not None and not (
-        isinstance(average_samples, int | np.integer) and average_samples >= 1
-    ):
-        raise InputError(f"--average-samples must be an integer >= 1, got {average_samples!r}")
+    _check_options(formula, average_s, average_samples)
     cal = (
         CalibrationResult.load(calibration) if isinstance(calibration, str | Path) else calibration
     )
     temp_res = np.broadcast_to(np.asarray(temperature_residual_g, dtype=np.float64), (3,))
     if not np.all(np.isfinite(temp_res) & (temp_res >= 0)):
         raise InputError("the temperature residual must be finite and >= 0 g")
-    to_g = 1.0
-    gravity_g = 1.0
-    if cal is not None:
-        to_g = 1.0 / G_N_MPS2 if cal.unit_out == "mps2" else 1.0
-        gravity_g = cal.gravity * to_g
+    to_g, gravity_g = _calibration_scale(cal)
     cal_error = None if cal is None else CalibratedAccelError(cal)
 
     state: dict[str, Any] = {"carry": None, "index": 0, "read": 0, "checked": False}
@@ -588,14 +575,14 @@ def iter_tilt(
             state["read"] += rec.skipped.total
             yield _empty_table(False, rec.skipped, rec.skipped.total)
             continue
-        if rate is None:
+        if rate is None:  # the first chunk with samples: its rate, the noise, the notes
             rate = sample_rate_hz(rec, rate_hz)
             if sensor is not None:
                 model = resolve_sensor(sensor, rate)
                 noise = WindowNoise.from_sensor(model, rate)
                 range_g = model.range_g
             have_temp = rec.temperature_c is not None
-            notes = _notes(model if sensor is not None else None, noise, cal, have_temp, temp_res)
+            notes = _notes(model, noise, cal, have_temp, temp_res)
         a_g, keep, fill = calibrated_chunk(rec, cal, to_g, state)
         skipped = rec.skipped
         if fill:
@@ -640,6 +627,29 @@ def iter_tilt(
         final=True,
     )
     yield window_angles(rows, noise, rate, cal_error, cal, temp_res, formula, gravity_g, have_temp)
+
+
+def _check_options(formula: str, average_s: float | None, average_samples: int | None) -> None:
+    """InputError for a pitch formula or an averaging that :func:`iter_tilt` cannot use."""
+    if formula not in ("atan2", "asin"):
+        raise InputError(f"unknown pitch formula {formula!r}; use 'atan2' or 'asin'")
+    if average_s is not None and average_samples is not None:
+        raise InputError("give --average SECONDS or --average-samples N, not both")
+    if average_s is not None and not (math.isfinite(average_s) and average_s > 0):
+        raise InputError(f"--average must be a duration > 0 s, got {average_s!r}")
+    if average_samples is not None and not (
+        isinstance(average_samples, int | np.integer) and average_samples >= 1
+    ):
+        raise InputError(f"--average-samples must be an integer >= 1, got {average_samples!r}")
+
+
+def _calibration_scale(cal: CalibrationResult | None) -> tuple[float, float]:
+    """(to_g, gravity_g): the factor from the calibration's ``unit_out`` to g_n, and its
+    gravity in g_n (1, 1 without a calibration)."""
+    if cal is None:
+        return 1.0, 1.0
+    to_g = 1.0 / G_N_MPS2 if cal.unit_out == "mps2" else 1.0
+    return to_g, cal.gravity * to_g
 
 
 def _notes(
@@ -724,18 +734,74 @@ def _windows(
 ) -> dict[str, Any]:
     """Sums of the windows this chunk completes: ``n, sum_a, sum_t, sum_temp, saturated``."""
     carry: _Carry | None = state["carry"]
-    per_sample = average_s is None and average_samples is None
     if rec is None or a_g is None:  # the end: close the open window
         state["carry"] = None
-        if carry is None:
-            return _sums_empty()
+        return _sums_empty() if carry is None else _carry_sums(carry)
+    a_g, t, temp, index = _kept_columns(rec, a_g, keep, state, rate, average_samples, have_temp)
+    n = a_g.shape[0]
+    sat = None
+    limit = None if range_g is None else range_g * (1.0 - 1e-9)
+    if limit is not None and n and max(a_g.max(), -a_g.min()) >= limit:  # extremes first
+        sat = (np.abs(a_g) >= limit).any(axis=1)
+    if n == 0:
+        return _sums_empty()
+    if average_s is None and average_samples is None:  # one row per sample
         return {
-            "n": np.array([carry.n]),
-            "sum_a": carry.sum_a[None, :],
-            "sum_t": np.array([carry.sum_t]),
-            "sum_temp": np.array([carry.sum_temp]),
-            "saturated": np.array([carry.saturated]),
+            "n": np.ones(n, dtype=np.int64),
+            "sum_a": a_g,
+            "sum_t": t,
+            "sum_temp": temp if temp is not None else np.zeros(n),
+            "saturated": sat if sat is not None else np.zeros(n, dtype=bool),
         }
+    if average_samples is not None:
+        assert index is not None
+        labels = index // int(average_samples)
+        starts = np.flatnonzero(np.concatenate(([True], labels[1:] != labels[:-1])))
+        seg_labels = labels[starts]
+    else:
+        assert average_s is not None
+        if "t0" not in state:
+            state["t0"] = float(t[0])
+        starts, seg_labels = time_windows(t, state["t0"], average_s)
+    counts = np.diff(np.append(starts, n))
+    # per-window sums (the compiled kernel where built: np.add.reduceat's sums)
+    sums = {
+        "n": counts,
+        "sum_a": _kernels.segment_sums(a_g, starts),
+        "sum_t": _kernels.segment_sums(t, starts),
+        "sum_temp": (
+            _kernels.segment_sums(temp, starts) if temp is not None else np.zeros(starts.size)
+        ),
+        "saturated": (
+            np.logical_or.reduceat(sat, starts) if sat is not None else np.zeros(starts.size, bool)
+        ),
+    }
+    return _close_segments(sums, seg_labels, state)
+
+
+def _carry_sums(carry: _Carry) -> dict[str, Any]:
+    """The open window ``carry`` as one row of sums."""
+    return {
+        "n": np.array([carry.n]),
+        "sum_a": carry.sum_a[None, :],
+        "sum_t": np.array([carry.sum_t]),
+        "sum_temp": np.array([carry.sum_temp]),
+        "saturated": np.array([carry.saturated]),
+    }
+
+
+def _kept_columns(
+    rec: Recording,
+    a_g: Array,
+    keep: NDArray[np.bool_] | None,
+    state: dict[str, Any],
+    rate: float,
+    average_samples: int | None,
+    have_temp: bool,
+) -> tuple[Array, Array, Array | None, NDArray[np.int64] | None]:
+    """The chunk's kept rows: readings (g_n), time (s; index / rate without a time column),
+    temperature (None without) and the samples' running index (``average_samples`` only);
+    advances the running index by the chunk's rows."""
     n_all = rec.n
     idx0 = int(state["index"])
     state["index"] = idx0 + n_all
@@ -750,40 +816,20 @@ def _windows(
         t = t[keep]
         temp = None if temp is None else temp[keep]
         index = None if index is None else index[keep]
-    n = a_g.shape[0]
-    sat = None
-    limit = None if range_g is None else range_g * (1.0 - 1e-9)
-    if limit is not None and n and max(a_g.max(), -a_g.min()) >= limit:  # extremes first
-        sat = (np.abs(a_g) >= limit).any(axis=1)
-    if n == 0:
-        return _sums_empty()
-    if per_sample:
-        return {
-            "n": np.ones(n, dtype=np.int64),
-            "sum_a": a_g,
-            "sum_t": t,
-            "sum_temp": temp if temp is not None else np.zeros(n),
-            "saturated": sat if sat is not None else np.zeros(n, dtype=bool),
-        }
-    if average_samples is not None:
-        assert index is not None
-        labels = index // int(average_samples)
-    else:
-        assert average_s is not None
-        if "t0" not in state:
-            state["t0"] = float(t[0])
-        starts, seg_labels = time_windows(t, state["t0"], average_s)
-    if average_samples is not None:
-        starts = np.flatnonzero(np.concatenate(([True], labels[1:] != labels[:-1])))
-        seg_labels = labels[starts]
-    counts = np.diff(np.append(starts, n))
-    # per-window sums (the compiled kernel where built: np.add.reduceat's sums)
-    sum_a = _kernels.segment_sums(a_g, starts)
-    sum_t = _kernels.segment_sums(t, starts)
-    sum_temp = _kernels.segment_sums(temp, starts) if temp is not None else np.zeros(starts.size)
-    saturated = (
-        np.logical_or.reduceat(sat, starts) if sat is not None else np.zeros(starts.size, bool)
-    )
+    return a_g, t, temp, index
+
+
+def _close_segments(
+    sums: dict[str, Any], seg_labels: NDArray[np.int64], state: dict[str, Any]
+) -> dict[str, Any]:
+    """The windows of a chunk's segment sums that are complete: the carried window joins
+    the first segment when they share its label (else it is complete and goes first), and
+    the last segment stays open in ``state["carry"]`` (its window may go on in the next
+    chunk)."""
+    counts, sum_a, sum_t = sums["n"], sums["sum_a"], sums["sum_t"]
+    sum_temp, saturated = sums["sum_temp"], sums["saturated"]
+    carry: _Carry | None = state["carry"]
+    prefix = None
     if carry is not None:
         if seg_labels[0] == carry.label:
             counts[0] += carry.n
@@ -791,12 +837,8 @@ def _windows(
             sum_t[0] += carry.sum_t
             sum_temp[0] += carry.sum_temp
             saturated[0] |= carry.saturated
-            prefix = None
         else:
             prefix = carry
-    else:
-        prefix = None
-    # the last segment stays open: its window may go on in the next chunk
     state["carry"] = _Carry(
         int(seg_labels[-1]),
         int(counts[-1]),
@@ -805,21 +847,9 @@ def _windows(
         float(sum_temp[-1]),
         bool(saturated[-1]),
     )
-    out = {
-        "n": counts[:-1],
-        "sum_a": sum_a[:-1],
-        "sum_t": sum_t[:-1],
-        "sum_temp": sum_temp[:-1],
-        "saturated": saturated[:-1],
-    }
+    out = {key: value[:-1] for key, value in sums.items()}
     if prefix is not None:
-        out = {
-            "n": np.concatenate(([prefix.n], out["n"])),
-            "sum_a": np.concatenate((prefix.sum_a[None, :], out["sum_a"])),
-            "sum_t": np.concatenate(([prefix.sum_t], out["sum_t"])),
-            "sum_temp": np.concatenate(([prefix.sum_temp], out["sum_temp"])),
-            "saturated": np.concatenate(([prefix.saturated], out["saturated"])),
-        }
+        out = {key: np.concatenate((_carry_sums(prefix)[key], out[key])) for key in out}
     return out
 
 
