@@ -28,7 +28,6 @@ from __future__ import annotations
 import dataclasses
 import os
 import threading
-from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -417,12 +416,38 @@ def _gaussian_moments(
     iso = vx == vy == vz
     y2, z2 = y * y, z * z
     rho2 = y2 + z2
-    k = 1.0 / rho2  # roll's 1 / r^2
+    yz2 = (y2, z2, rho2, 1.0 / rho2)  # with roll's k = 1 / r^2, shared by both angles
+    roll, corr_r, var_r = _roll_moments(y, z, yz2, vy, vz, bias, exact=exact, iso=iso)
+    if pitch_formula == "asin":  # depends on x alone: on a grid, one value per row
+        pitch, corr_p, var_p = _pitch_asin_moments(x, vx, bias, exact=exact, gravity_g=gravity_g)
+        # independent axes: pitch (x) and roll (y, z) share none
+        return pitch, roll, corr_p, corr_r, var_p, var_r, None
+    pitch, corr_p, var_p, cov = _pitch_atan2_moments(
+        x, y, z, yz2, (vx, vy, vz), bias, exact=exact, iso=iso
+    )
+    return pitch, roll, corr_p, corr_r, var_p, var_r, cov
+
+
+def _roll_moments(
+    y: Array,
+    z: Array,
+    yz2: tuple[Array, Array, Array, Array],
+    vy: float,
+    vz: float,
+    bias: Array,
+    *,
+    exact: bool,
+    iso: bool,
+) -> tuple[Array, Array | None, Array]:
+    """Roll atan2 at (y, z) (``y`` itself for "linear"), its mean correction (None where
+    identically zero) and its variance (:func:`_gaussian_moments`). Gradient
+    (0, z k, -y k), Hessian yy = -2 yz k^2 = -zz, yz = (y^2 - z^2) k^2, with
+    ``yz2`` = (y^2, z^2, rho^2, k = 1 / rho^2)."""
+    y2, z2, _, k = yz2
     # the angles at the point: only "exact" uses them ("linear" is J mu at the truth)
     roll = np.arctan2(y, z) if exact else y
-    # roll: gradient (0, z k, -y k); Hessian yy = -2 yz k^2 = -zz, yz = (y^2 - z^2) k^2
+    corr_r: Array | None
     if exact:
-        corr_r: Array | None
         if iso:
             vk = vy * k
             var_r = vk * (1.0 + vk)
@@ -440,22 +465,43 @@ def _gaussian_moments(
     else:
         var_r = vy * k if iso else (vy * z2 + vz * y2) * (k * k)
         corr_r = (bias[1] * z - bias[2] * y) * k
+    return roll, corr_r, var_r
 
-    if pitch_formula == "asin":  # depends on x alone: on a grid, one value per row
-        u = -x / gravity_g
-        c = np.sqrt(1.0 - u * u)
-        pitch = np.arcsin(u)
-        jx = -1.0 / (gravity_g * c)
-        var_p = vx * jx * jx
-        cov: Array | None = None  # independent axes: pitch (x) and roll (y, z) share none
-        if exact:
-            hxx = u / (gravity_g * gravity_g * c**3)
-            var_p = var_p + 0.5 * (vx * vx) * (hxx * hxx)
-            corr_p = 0.5 * vx * hxx
-        else:
-            corr_p = bias[0] * jx
-        return pitch, roll, corr_p, corr_r, var_p, var_r, cov
 
+def _pitch_asin_moments(
+    x: Array, vx: float, bias: Array, *, exact: bool, gravity_g: float
+) -> tuple[Array, Array, Array]:
+    """Pitch asin(-x / g), its mean correction and variance: J = -1 / (g c),
+    H = u / (g^2 c^3), u = -x / g, c = sqrt(1 - u^2)."""
+    u = -x / gravity_g
+    c = np.sqrt(1.0 - u * u)
+    pitch = np.arcsin(u)
+    jx = -1.0 / (gravity_g * c)
+    var_p = vx * jx * jx
+    if exact:
+        hxx = u / (gravity_g * gravity_g * c**3)
+        var_p = var_p + 0.5 * (vx * vx) * (hxx * hxx)
+        corr_p = 0.5 * vx * hxx
+    else:
+        corr_p = bias[0] * jx
+    return pitch, corr_p, var_p
+
+
+def _pitch_atan2_moments(
+    x: Array,
+    y: Array,
+    z: Array,
+    yz2: tuple[Array, Array, Array, Array],
+    v: tuple[float, float, float],
+    bias: Array,
+    *,
+    exact: bool,
+    iso: bool,
+) -> tuple[Array, Array, Array, Array | None]:
+    """Pitch atan2(-x, rho) (``x`` itself for "linear"), its mean correction, variance and
+    its covariance with roll (None where identically zero): :func:`_gaussian_moments`."""
+    vx, vy, vz = v
+    y2, z2, rho2, k = yz2
     rho = np.sqrt(rho2)
     pitch = np.arctan2(-x, rho) if exact else x
     x2 = x * x
@@ -466,15 +512,14 @@ def _gaussian_moments(
     if not exact:
         corr_p = bias[0] * (-rho * k1) + c * (bias[1] * y + bias[2] * z)
         if iso:
-            return pitch, roll, corr_p, corr_r, vx * k1, var_r, None
+            return pitch, corr_p, vx * k1, None
         var_p = (vx * rho2 + x2 * (vy * y2 + vz * z2) * k) * (k1 * k1)
         cov = (vy - vz) * (c * (y * z) * k)
-        return pitch, roll, corr_p, corr_r, var_p, var_r, cov
+        return pitch, corr_p, var_p, cov
     if iso:
-        v = vx
-        corr_p = (0.5 * v) * c
-        var_p = (v * k1) * (1.0 + (0.5 * v) * k1 * (2.0 + x2 * k))
-        return pitch, roll, corr_p, corr_r, var_p, var_r, None
+        corr_p = (0.5 * vx) * c
+        var_p = (vx * k1) * (1.0 + (0.5 * vx) * k1 * (2.0 + x2 * k))
+        return pitch, corr_p, var_p, None
     k2 = k1 * k1
     yz = y * z
     kk = k * k
@@ -500,7 +545,7 @@ def _gaussian_moments(
         + 0.5 * hr_yy * (vy * vy * hp_yy - vz * vz * hp_zz)
         + (vy * vz) * hp_yz * hr_yz
     )
-    return pitch, roll, corr_p, corr_r, var_p, var_r, cov
+    return pitch, corr_p, var_p, cov
 
 
 def _gaussian_block(
@@ -968,27 +1013,11 @@ def _monte_carlo(
         )  # fmt: skip
 
     n_points = th1.size
-    draws_per_task = min(samples, MC_CHUNK_SAMPLES)
-    points_per_task = max(1, MC_CHUNK_SAMPLES // draws_per_task)
-    draw_starts = range(0, samples, draws_per_task)
-    n_tasks = -(-n_points // points_per_task) * len(draw_starts)
+    tasks = _mc_tasks(n_points, samples)
     root = spawn(rng, 1)[0].bit_generator.seed_seq
     assert isinstance(root, np.random.SeedSequence)
     local = threading.local()
     caller_err = np.geterr()
-
-    def tasks() -> Iterator[tuple[int, int, int, int, int]]:
-        i = 0
-        for p0 in range(0, n_points, points_per_task):
-            for d0 in draw_starts:
-                yield (
-                    i,
-                    p0,
-                    min(p0 + points_per_task, n_points),
-                    d0,
-                    min(d0 + draws_per_task, samples),
-                )
-                i += 1
 
     def run(task: tuple[int, int, int, int, int]) -> tuple[int, tuple[Array, ...]]:
         i, p0, p1, d0, d1 = task
@@ -1000,22 +1029,9 @@ def _monte_carlo(
         nx, ay, az = (b[: k * d].reshape(k, d) for b in bufs.f[4:])
         with np.errstate(**caller_err):
             if gaussian and chol is not None:
-                z = bufs.z[: 3 * k * d].reshape(3, k, d)
-                gen.standard_normal(out=z, dtype=np.float32)
-                for axis, col in enumerate((nx, ay, az)):
-                    sign = -1.0 if axis == 0 else 1.0  # the x column is kept negated
-                    terms = [
-                        (np.float64(sign * chol[axis, j]), z[j])
-                        for j in range(3)
-                        if chol[axis, j] != 0.0
-                    ]
-                    if terms:  # float64 coefficients: the products are float64
-                        np.multiply(terms[0][1], terms[0][0], out=col)
-                        for c, zj in terms[1:]:
-                            col += c * zj
-                    else:
-                        col.fill(0.0)
-                    col += (sign * mean[p0:p1, axis])[:, None]
+                _gaussian_readings(
+                    gen, bufs.z[: 3 * k * d].reshape(3, k, d), chol, mean[p0:p1], (nx, ay, az)
+                )
             else:
                 reading = np.asarray(
                     error.sample(np.broadcast_to(a[p0:p1], (d, k, 3)), gen), dtype=np.float64
@@ -1040,10 +1056,47 @@ def _monte_carlo(
         return p0, sums
 
     acc = np.zeros((_N_SUMS, n_points))
-    n_workers = min(resolve_workers(workers), n_tasks)
-    for p0, sums in ordered_map(run, tasks(), n_workers):
+    n_workers = min(resolve_workers(workers), len(tasks))
+    for p0, sums in ordered_map(run, iter(tasks), n_workers):
         acc[:, p0 : p0 + sums[0].size] += np.stack(sums)
     return _mc_stats(acc, shift_p, shift_r, shape)
+
+
+def _mc_tasks(n_points: int, samples: int) -> list[tuple[int, int, int, int, int]]:
+    """Monte Carlo tasks (index, first point, end point, first draw, end draw) of at most
+    ``MC_CHUNK_SAMPLES`` draws in all, points outer and draws inner: the task index
+    numbers the generator, so the order is fixed."""
+    draws_per_task = min(samples, MC_CHUNK_SAMPLES)
+    points_per_task = max(1, MC_CHUNK_SAMPLES // draws_per_task)
+    out: list[tuple[int, int, int, int, int]] = []
+    for p0 in range(0, n_points, points_per_task):
+        for d0 in range(0, samples, draws_per_task):
+            p1, d1 = min(p0 + points_per_task, n_points), min(d0 + draws_per_task, samples)
+            out.append((len(out), p0, p1, d0, d1))
+    return out
+
+
+def _gaussian_readings(
+    gen: np.random.Generator,
+    z: NDArray[np.float32],
+    chol: Array,
+    mean: Array,
+    cols: tuple[Array, Array, Array],
+) -> None:
+    """Draws of a Gaussian source into ``cols`` = (-a_x, a_y, a_z), each (k, d): float32
+    standard normals ``z`` (3, k, d) times the covariance's factor ``chol`` (in float64),
+    plus the mean reading (k, 3) of each point."""
+    gen.standard_normal(out=z, dtype=np.float32)
+    for axis, col in enumerate(cols):
+        sign = -1.0 if axis == 0 else 1.0  # the x column is kept negated
+        terms = [(np.float64(sign * chol[axis, j]), z[j]) for j in range(3) if chol[axis, j] != 0.0]
+        if terms:  # float64 coefficients: the products are float64
+            np.multiply(terms[0][1], terms[0][0], out=col)
+            for c, zj in terms[1:]:
+                col += c * zj
+        else:
+            col.fill(0.0)
+        col += (sign * mean[:, axis])[:, None]
 
 
 def _monte_carlo_compiled(
