@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+import inclino.io._csv as csv_reader
 import inclino.io.recording as recording
 from inclino.errors import InputError
 
@@ -118,9 +119,9 @@ def test_fast_csv_path_matches_the_string_path(
         if rng.random() < 0.3:
             kw["full_scale_g"] = 1.0
         fast = _read(path, **kw)
-        monkeypatch.setattr(recording, "_CSV_TYPED", False)
+        monkeypatch.setattr(csv_reader, "_CSV_TYPED", False)
         slow = _read(path, **kw)
-        monkeypatch.setattr(recording, "_CSV_TYPED", True)
+        monkeypatch.setattr(csv_reader, "_CSV_TYPED", True)
         assert fast == slow, path.read_bytes()[:300]
 
 
@@ -135,7 +136,7 @@ def test_blocks_split_lines_nowhere(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     path.write_bytes(text.encode())
     want = _read(path, chunk_rows=5)
     for block in (1, 2, 3, 5, 17):
-        monkeypatch.setattr(recording, "_CSV_BLOCK_BYTES", block)
+        monkeypatch.setattr(csv_reader, "_CSV_BLOCK_BYTES", block)
         assert _read(path, chunk_rows=5) == want
     rows = [r for c in want for r in c[1]]
     assert rows == list(range(3, 42))  # the file's own line numbers
