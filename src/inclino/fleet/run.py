@@ -487,85 +487,19 @@ def run_fleet(
         client, cluster = _client(workers, scheduler)
     t0 = time.perf_counter()
     try:
-        from distributed import as_completed
-
         futures = []
         chunk_futures: dict[str, list[Any]] = {}
-        n_chunks = 0
         for spec in devices:
-            try:
-                sensor, cal = load_device_models(spec, default_sensor=default_sensor)
-                err = None
-            except InclinoError as exc:
-                sensor, cal, err = None, None, str(exc)
-            chunk_futs = []
-            if err is None:
-                starts: dict[int, Any] = {}
-                for cs in plan_chunks(spec, task_rows=task_rows):
-                    start = None
-                    if cs.row_groups is not None:  # a file read in parts: its origin first
-                        if cs.file_index not in starts:
-                            starts[cs.file_index] = client.submit(
-                                file_start_task,
-                                cs,
-                                calibration=cal,
-                                rate_hz=rate_hz,
-                                key=f"start-{spec.device}-{cs.file_index}-{time.time_ns()}",
-                            )
-                        start = starts[cs.file_index]
-                    chunk_futs.append(
-                        client.submit(
-                            process_chunk,
-                            cs,
-                            start,
-                            average_s=average_s,
-                            calibration=cal,
-                            sensor=sensor,
-                            rate_hz=rate_hz,
-                            chunk_rows=chunk_rows,
-                            key=f"chunk-{spec.device}-{cs.index}-{time.time_ns()}",
-                        )
-                    )
-            n_chunks += len(chunk_futs)
-            chunk_futures[spec.device] = chunk_futs
-            futures.append(
-                client.submit(
-                    finish_device,
-                    spec,
-                    *chunk_futs,
-                    sensor=sensor,
-                    calibration=cal,
-                    average_s=average_s,
-                    k=k,
-                    baseline=baseline,
-                    out=str(out_dir.resolve()),
-                    temperature_residual_g=temperature_residual_g,
-                    model_error=err,
-                    key=f"device-{spec.device}-{time.time_ns()}",
-                )
-            )
+            device_future, chunk_futures[spec.device] = _submit_device(
+                client, spec, out_dir, average_s=average_s, k=k, baseline=baseline,
+                default_sensor=default_sensor, rate_hz=rate_hz,
+                temperature_residual_g=temperature_residual_g, chunk_rows=chunk_rows,
+                task_rows=task_rows,
+            )  # fmt: skip
+            futures.append(device_future)
+        n_chunks = sum(len(fs) for fs in chunk_futures.values())
         say(f"fleet: {len(devices)} devices, {n_chunks} chunk tasks")
-        results: dict[str, DeviceResult] = {}
-        device_keys = {f.key for f in futures}
-        chunks_done = 0
-        last = 0.0
-        queue = as_completed(futures + [f for fs in chunk_futures.values() for f in fs])  # type: ignore[no-untyped-call]
-        chunk_futures.clear()  # as_completed holds them until done; then dask may free them
-        for fut in queue:
-            if fut.key in device_keys:
-                res: DeviceResult = fut.result()
-                results[res.device] = res
-            else:
-                chunks_done += 1
-            del fut
-            now = time.perf_counter()
-            if now - last > 1.0 or len(results) == len(futures):
-                done = sum(r.samples for r in results.values())
-                say(
-                    f"fleet: {chunks_done}/{n_chunks} chunks, {len(results)}/{len(futures)} "
-                    f"devices, {done:,} samples, {done / max(now - t0, 1e-9):,.0f} samples/s"
-                )
-                last = now
+        results = _gather(futures, chunk_futures, n_chunks, say, t0)
     finally:
         if own_client:
             client.close()
@@ -581,6 +515,108 @@ def run_fleet(
 
         write_fleet_page(ordered, summary, out_dir / "report")
     return FleetResult(devices=ordered, summary=summary, out=out_dir)
+
+
+def _submit_device(
+    client: Any,
+    spec: DeviceSpec,
+    out_dir: Path,
+    *,
+    average_s: float,
+    k: float,
+    baseline: tuple[float, float] | None,
+    default_sensor: str | None,
+    rate_hz: float | None,
+    temperature_residual_g: float,
+    chunk_rows: int,
+    task_rows: int,
+) -> tuple[Any, list[Any]]:
+    """Submit one device's tasks: a file's origin (for a file read in parts), its chunks,
+    and the device's finish on their results. Returns the finish's future and the chunks'.
+    A device whose models do not load gets no chunk: its finish reports the error."""
+    try:
+        sensor, cal = load_device_models(spec, default_sensor=default_sensor)
+        err = None
+    except InclinoError as exc:
+        sensor, cal, err = None, None, str(exc)
+    chunk_futs = []
+    if err is None:
+        starts: dict[int, Any] = {}
+        for cs in plan_chunks(spec, task_rows=task_rows):
+            start = None
+            if cs.row_groups is not None:  # a file read in parts: its origin first
+                if cs.file_index not in starts:
+                    starts[cs.file_index] = client.submit(
+                        file_start_task,
+                        cs,
+                        calibration=cal,
+                        rate_hz=rate_hz,
+                        key=f"start-{spec.device}-{cs.file_index}-{time.time_ns()}",
+                    )
+                start = starts[cs.file_index]
+            chunk_futs.append(
+                client.submit(
+                    process_chunk,
+                    cs,
+                    start,
+                    average_s=average_s,
+                    calibration=cal,
+                    sensor=sensor,
+                    rate_hz=rate_hz,
+                    chunk_rows=chunk_rows,
+                    key=f"chunk-{spec.device}-{cs.index}-{time.time_ns()}",
+                )
+            )
+    device_future = client.submit(
+        finish_device,
+        spec,
+        *chunk_futs,
+        sensor=sensor,
+        calibration=cal,
+        average_s=average_s,
+        k=k,
+        baseline=baseline,
+        out=str(out_dir.resolve()),
+        temperature_residual_g=temperature_residual_g,
+        model_error=err,
+        key=f"device-{spec.device}-{time.time_ns()}",
+    )
+    return device_future, chunk_futs
+
+
+def _gather(
+    futures: list[Any],
+    chunk_futures: dict[str, list[Any]],
+    n_chunks: int,
+    say: Callable[[str], None],
+    t0: float,
+) -> dict[str, DeviceResult]:
+    """The devices' results as they complete, with a progress line at most every second
+    (and at the end); the chunk futures are let go as soon as they are done."""
+    from distributed import as_completed
+
+    results: dict[str, DeviceResult] = {}
+    device_keys = {f.key for f in futures}
+    chunks_done = 0
+    last = 0.0
+    queue = as_completed(futures + [f for fs in chunk_futures.values() for f in fs])  # type: ignore[no-untyped-call]
+    chunk_futures.clear()  # as_completed holds them until done; then dask may free them
+    for fut in queue:
+        if fut.key in device_keys:
+            res: DeviceResult = fut.result()
+            results[res.device] = res
+        else:
+            chunks_done += 1
+        del fut
+        now = time.perf_counter()
+        if now - last > 1.0 or len(results) == len(futures):
+            done = sum(r.samples for r in results.values())
+            say(
+                f"fleet: {chunks_done}/{n_chunks} chunks, {len(results)}/{len(futures)} "
+                f"devices, {done:,} samples, {done / max(now - t0, 1e-9):,.0f} samples/s"
+            )
+            last = now
+    return results
 
 
 def _summary(
