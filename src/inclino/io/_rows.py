@@ -204,87 +204,21 @@ def _build_chunk(
     source: str,
     skips: _SkipCounter,
 ) -> Recording:
-    """Validate one chunk (a pyarrow Table) and make it a :class:`Recording`."""
+    """Validate one chunk (a pyarrow Table) and make it a :class:`Recording`: the known
+    columns parsed, the unusable rows counted by their first reason and dropped, the unit
+    checked, the other columns kept as extras."""
     names = [c for c in _KNOWN_COLUMNS if c in table.column_names]
-    n = table.num_rows
-    bad = np.zeros(n, dtype=bool)
-    data: dict[str, Array] = {}
-    raw: dict[str, Any] = {}
-    for name in names:
-        col = table.column(name)
-        try:
-            values, non_numeric, missing = _column_to_float(col)
-        except TypeError as exc:
-            raise InputError(f"{source}: column {name}: {exc}") from None
-        data[name] = values
-        raw[name] = col
-        for reason, mask in (("non_numeric", non_numeric), ("missing", missing)):
-            if not mask.any():
-                continue
-            new = mask & ~bad
-            if new.any():
-                i = int(np.argmax(new))
-                value = col[i].as_py() if reason == "non_numeric" else None
-                skips.add(reason, int(new.sum()), _where(rows, i, name, value, row_kind))
-                bad |= new
-
-    def flag(
-        reason: str, mask: NDArray[np.bool_], column: str | None, values: Array | None
-    ) -> None:
-        nonlocal bad
-        new = mask & ~bad
-        if new.any():
-            i = int(np.argmax(new))
-            value = None if values is None else float(values[i])
-            skips.add(reason, int(new.sum()), _where(rows, i, column, value, row_kind))
-            bad |= new
-
+    flags = _RowFlags(table.num_rows, rows, row_kind, skips)
+    data = _parse_columns(table, names, flags, source)
     with np.errstate(invalid="ignore"):
-        for name in names:  # +-inf, 1e999 and other corrupted magnitudes cost their row
-            v = data[name]
-            # the extremes first (fmax/fmin skip NaN): the mask only when one is beyond
-            if v.size and (np.fmax.reduce(v) > MAX_ABS_VALUE or np.fmin.reduce(v) < -MAX_ABS_VALUE):
-                flag("out_of_range", np.abs(v) > MAX_ABS_VALUE, name, v)  # NaN: False
-        if "position" in data:
-            p = data["position"]
-            flag("position_not_integer", np.isfinite(p) & (p != np.round(p)), "position", p)
-        accel = np.stack([data[c] for c in ACCEL_COLUMNS], axis=-1)
-        # read only below: in g, the readings themselves (no copy)
-        accel_g = (
-            accel
-            if opts.unit == "g"
-            else _to_g(accel, opts.unit, opts.counts_per_g, opts.zero_g_counts, opts.gravity_mps2)
-        )
-        if opts.full_scale_g is not None:
-            sat = np.abs(accel_g) >= opts.full_scale_g * (1.0 - 1e-9)
-            axis = np.argmax(sat, axis=-1)
-            mask = sat.any(axis=-1) & ~bad
-            if mask.any():
-                i = int(np.argmax(mask))
-                col = ACCEL_COLUMNS[int(axis[i])]
-                flag("saturated", mask, col, accel[:, int(axis[i])])
-        if "ref_pitch_deg" in data:
-            v = data["ref_pitch_deg"]
-            flag("ref_pitch_out_of_range", np.abs(v) > 90.0, "ref_pitch_deg", v)
-        if "ref_roll_deg" in data:
-            v = data["ref_roll_deg"]
-            flag("ref_roll_out_of_range", np.abs(v) > 360.0, "ref_roll_deg", v)
-
+        accel, accel_g = _flag_rows(data, names, opts, flags)
+    bad = flags.bad
     keep = ~bad
     every = not bad.any()  # no row skipped: no copies
     kept_rows = rows if every else rows[keep]
     accel = accel if every else accel[keep]
-    lo, hi = PLAUSIBLE_NORM_G
-    kept_g = accel_g if every or not opts.check_unit else accel_g[keep]
-    if opts.check_unit and kept_rows.size and not _norms_within(kept_g, lo, hi):
-        norm = float(np.median(np.linalg.norm(kept_g, axis=-1)))
-        if not lo <= norm <= hi:
-            hint = _unit_hint(norm, opts.unit, opts.gravity_mps2)
-            raise InputError(
-                f"{source}: the median |a| of {row_kind}s {int(kept_rows[0])}-"
-                f"{int(kept_rows[-1])} is {norm:.4g} g in unit {opts.unit!r} "
-                f"({opts.unit_source}), far from 1 g for a sensor at rest; {hint}"
-            )
+    if opts.check_unit:
+        _check_unit(accel_g if every else accel_g[keep], kept_rows, row_kind, opts, source)
     opt = {
         name: (
             data[name][keep]
@@ -297,6 +231,128 @@ def _build_chunk(
         if name in data
     }
     position = opt.get("position")
+    return Recording(
+        accel=accel,
+        unit=opts.unit,
+        row=kept_rows,
+        counts_per_g=opts.counts_per_g,
+        zero_g_counts=opts.zero_g_counts,
+        gravity_mps2=opts.gravity_mps2,
+        t=opt.get("t"),
+        temperature_c=opt.get("temperature_c"),
+        position=None if position is None else position.astype(np.int64),
+        ref_pitch_deg=opt.get("ref_pitch_deg"),
+        ref_roll_deg=opt.get("ref_roll_deg"),
+        metadata=dict(meta),
+        skipped=SkipReport(),
+        source=source,
+        unit_source=opts.unit_source,
+        extra=_extra_columns(table, keep, every),
+    )
+
+
+class _RowFlags:
+    """The rows of a chunk skipped so far (``bad``); each is counted once, under the first
+    reason found, with the first row of each reason shown."""
+
+    def __init__(self, n: int, rows: NDArray[np.int64], row_kind: str, skips: _SkipCounter) -> None:
+        self.bad = np.zeros(n, dtype=bool)
+        self.rows = rows
+        self.row_kind = row_kind
+        self.skips = skips
+
+    def flag(
+        self, reason: str, mask: NDArray[np.bool_], column: str | None, value_at: Any = None
+    ) -> None:
+        """Skip the rows of ``mask`` not yet skipped; ``value_at(i)``: the value shown."""
+        new = mask & ~self.bad
+        if new.any():
+            i = int(np.argmax(new))
+            value = None if value_at is None else value_at(i)
+            self.skips.add(
+                reason, int(new.sum()), _where(self.rows, i, column, value, self.row_kind)
+            )
+            self.bad |= new
+
+
+def _parse_columns(table: Any, names: list[str], flags: _RowFlags, source: str) -> dict[str, Array]:
+    """The known columns as float64; a non-numeric or missing cell skips its row."""
+    data: dict[str, Array] = {}
+    for name in names:
+        col = table.column(name)
+        try:
+            values, non_numeric, missing = _column_to_float(col)
+        except TypeError as exc:
+            raise InputError(f"{source}: column {name}: {exc}") from None
+        data[name] = values
+        if non_numeric.any():
+            flags.flag("non_numeric", non_numeric, name, lambda i, col=col: col[i].as_py())
+        if missing.any():
+            flags.flag("missing", missing, name)
+    return data
+
+
+def _flag_rows(
+    data: dict[str, Array], names: list[str], opts: _Options, flags: _RowFlags
+) -> tuple[Array, Array]:
+    """Skip the rows with a corrupted magnitude, a fractional position, a saturated axis
+    or a reference angle out of range. Returns the readings (n, 3) in the file's unit and
+    in g_n (the same array for unit g: read only)."""
+
+    def at(values: Array) -> Any:
+        return lambda i: float(values[i])
+
+    for name in names:  # +-inf, 1e999 and other corrupted magnitudes cost their row
+        v = data[name]
+        # the extremes first (fmax/fmin skip NaN): the mask only when one is beyond
+        if v.size and (np.fmax.reduce(v) > MAX_ABS_VALUE or np.fmin.reduce(v) < -MAX_ABS_VALUE):
+            flags.flag("out_of_range", np.abs(v) > MAX_ABS_VALUE, name, at(v))  # NaN: False
+    if "position" in data:
+        p = data["position"]
+        flags.flag("position_not_integer", np.isfinite(p) & (p != np.round(p)), "position", at(p))
+    accel = np.stack([data[c] for c in ACCEL_COLUMNS], axis=-1)
+    # read only below: in g, the readings themselves (no copy)
+    accel_g = (
+        accel
+        if opts.unit == "g"
+        else _to_g(accel, opts.unit, opts.counts_per_g, opts.zero_g_counts, opts.gravity_mps2)
+    )
+    if opts.full_scale_g is not None:
+        sat = np.abs(accel_g) >= opts.full_scale_g * (1.0 - 1e-9)
+        axis = np.argmax(sat, axis=-1)
+        mask = sat.any(axis=-1) & ~flags.bad
+        if mask.any():
+            i = int(np.argmax(mask))
+            col = ACCEL_COLUMNS[int(axis[i])]
+            flags.flag("saturated", mask, col, at(accel[:, int(axis[i])]))
+    if "ref_pitch_deg" in data:
+        v = data["ref_pitch_deg"]
+        flags.flag("ref_pitch_out_of_range", np.abs(v) > 90.0, "ref_pitch_deg", at(v))
+    if "ref_roll_deg" in data:
+        v = data["ref_roll_deg"]
+        flags.flag("ref_roll_out_of_range", np.abs(v) > 360.0, "ref_roll_deg", at(v))
+    return accel, accel_g
+
+
+def _check_unit(
+    kept_g: Array, kept_rows: NDArray[np.int64], row_kind: str, opts: _Options, source: str
+) -> None:
+    """InputError when the median |a| of the kept rows (g_n) is outside
+    ``PLAUSIBLE_NORM_G``: a recording at rest reads about 1 g."""
+    lo, hi = PLAUSIBLE_NORM_G
+    if kept_rows.size and not _norms_within(kept_g, lo, hi):
+        norm = float(np.median(np.linalg.norm(kept_g, axis=-1)))
+        if not lo <= norm <= hi:
+            hint = _unit_hint(norm, opts.unit, opts.gravity_mps2)
+            raise InputError(
+                f"{source}: the median |a| of {row_kind}s {int(kept_rows[0])}-"
+                f"{int(kept_rows[-1])} is {norm:.4g} g in unit {opts.unit!r} "
+                f"({opts.unit_source}), far from 1 g for a sensor at rest; {hint}"
+            )
+
+
+def _extra_columns(table: Any, keep: NDArray[np.bool_], every: bool) -> dict[str, NDArray[Any]]:
+    """The file's other columns, kept rows only (CSV text: numbers when every cell is one)."""
     import pyarrow as pa
     import pyarrow.compute as pc
 
@@ -314,24 +370,7 @@ def _build_chunk(
         if values.dtype.kind not in "fiub":
             values = values.astype(str)
         extra[name] = values if every else values[keep]
-    return Recording(
-        accel=accel,
-        unit=opts.unit,
-        row=kept_rows,
-        counts_per_g=opts.counts_per_g,
-        zero_g_counts=opts.zero_g_counts,
-        gravity_mps2=opts.gravity_mps2,
-        t=opt.get("t"),
-        temperature_c=opt.get("temperature_c"),
-        position=None if position is None else position.astype(np.int64),
-        ref_pitch_deg=opt.get("ref_pitch_deg"),
-        ref_roll_deg=opt.get("ref_roll_deg"),
-        metadata=dict(meta),
-        skipped=SkipReport(),
-        source=source,
-        unit_source=opts.unit_source,
-        extra=extra,
-    )
+    return extra
 
 
 def _norms_within(a_g: Array, lo: float, hi: float) -> bool:
