@@ -224,32 +224,11 @@ def _iter_csv(
         _check_columns(names, required, source, rename)
         opts = _resolve(meta, source, **option_kwargs)
         n_fields = len(names)
-        # Columns that are not ours get placeholder names so that they are parsed and dropped.
-        keep_extra = bool(columns_kwargs.get("keep_extra", False))
-        parse_names = []
-        for i, c in enumerate(names):
-            own = c in _KNOWN_COLUMNS or (keep_extra and _is_extra(c, names[:i]))
-            parse_names.append(c if own else f"__extra{i}")
-        known = [c for c in parse_names if c in _KNOWN_COLUMNS]
-        extras = [c for c in parse_names if c not in _KNOWN_COLUMNS and not c.startswith("__")]
+        parse_names, known, extras = _parse_names(
+            names, bool(columns_kwargs.get("keep_extra", False))
+        )
         read_options = pcsv.ReadOptions(column_names=parse_names, use_threads=False)
-        # Fast path: the known columns parsed straight to float64. Arrow accepts a subset of
-        # what the string path's checks accept, with the same values (tested); a chunk with
-        # any cell it refuses, or a NaN (arrow also reads 'nan(...)', the checks do not), is
-        # parsed again as strings and checked cell by cell: the same rows, reasons, values.
-        typed = pcsv.ConvertOptions(
-            column_types={**{c: pa.float64() for c in known}, **{c: pa.string() for c in extras}},
-            include_columns=known + extras,
-            null_values=[],
-            strings_can_be_null=False,
-            quoted_strings_can_be_null=False,
-        )
-        strings = pcsv.ConvertOptions(
-            column_types={c: pa.string() for c in parse_names},
-            include_columns=known + extras,
-            strings_can_be_null=False,
-            quoted_strings_can_be_null=False,
-        )
+        typed, strings = _convert_options(parse_names, known, extras)
         emitted = False
         for buf, line_numbers, offsets in _csv_chunks(
             _csv_data_lines(bf, carry, header_line), chunk_rows
@@ -283,59 +262,23 @@ def _iter_csv(
                 )
             # what the text reader gave arrow: UTF-8, invalid bytes replaced
             text = buf if buf.isascii() else buf.decode("utf-8", "replace").encode("utf-8")
-            table = None
-            if _CSV_TYPED:
-                try:
-                    table = pcsv.read_csv(
-                        pa.BufferReader(text),
-                        read_options=chunk_read_options,
-                        parse_options=parse,
-                        convert_options=typed,
-                    )
-                    for c in known:
-                        col = table.column(c)
-                        if col.null_count or np.isnan(col.to_numpy()).any():
-                            table = None
-                            break
-                except pa.ArrowInvalid:
-                    table = None
-            if table is None:
-                malformed.clear()
-                try:
-                    table = pcsv.read_csv(
-                        pa.BufferReader(text),
-                        read_options=chunk_read_options,
-                        parse_options=parse,
-                        convert_options=strings,
-                    )
-                except pa.ArrowInvalid as exc:
-                    raise InputError(
-                        f"{source}: cannot parse lines {int(line_numbers[0])}-"
-                        f"{int(line_numbers[-1])}: {exc}"
-                    ) from None
+            try:
+                table = _parse_block(
+                    text, chunk_read_options, parse, (typed, strings), known, malformed
+                )
+            except pa.ArrowInvalid as exc:
+                raise InputError(
+                    f"{source}: cannot parse lines {int(line_numbers[0])}-"
+                    f"{int(line_numbers[-1])}: {exc}"
+                ) from None
             skips = _SkipCounter()
             if unquoted is not None and unquoted[0]:
                 skips.add("malformed", unquoted[0], unquoted[1])
             kept_numbers = line_numbers
             if malformed:
-                bad_idx = np.asarray(malformed, dtype=np.int64) - 1  # 1-based in the buffer
-                bad_idx = bad_idx[(bad_idx >= 0) & (bad_idx < line_numbers.size)]
-                where = None
-                if bad_idx.size:
-                    i = int(bad_idx[0])
-                    first_text = (
-                        buf[int(offsets[i]) : int(offsets[i + 1])]
-                        .decode("utf-8", "replace")
-                        .strip()
-                    )
-                    where = (
-                        f"line {int(line_numbers[i])}: {_shown(first_text)}, expected "
-                        f"{n_fields} fields"
-                    )
-                skips.add("malformed", len(malformed), where)
-                keep = np.ones(line_numbers.size, dtype=bool)
-                keep[bad_idx] = False
-                kept_numbers = line_numbers[keep]
+                kept_numbers = _skip_malformed(
+                    malformed, buf, offsets, line_numbers, n_fields, skips
+                )
             if table.num_rows != kept_numbers.size:  # pragma: no cover - defensive
                 raise InputError(
                     f"{source}: lines {int(line_numbers[0])}-{int(line_numbers[-1])} could "
@@ -346,6 +289,110 @@ def _iter_csv(
             yield replace(chunk, skipped=skips.report())
         if not emitted:
             yield _empty(opts, meta, source, SkipReport())
+
+
+def _parse_names(names: list[str], keep_extra: bool) -> tuple[list[str], list[str], list[str]]:
+    """The names the CSV parser gives the columns (those that are not ours get placeholder
+    names, so that they are parsed and dropped), the known ones, and the extras kept."""
+    parse_names = []
+    for i, c in enumerate(names):
+        own = c in _KNOWN_COLUMNS or (keep_extra and _is_extra(c, names[:i]))
+        parse_names.append(c if own else f"__extra{i}")
+    known = [c for c in parse_names if c in _KNOWN_COLUMNS]
+    extras = [c for c in parse_names if c not in _KNOWN_COLUMNS and not c.startswith("__")]
+    return parse_names, known, extras
+
+
+def _convert_options(
+    parse_names: list[str], known: list[str], extras: list[str]
+) -> tuple[Any, Any]:
+    """pyarrow's conversions: typed (the known columns straight to float64) and strings.
+
+    Fast path: the known columns parsed straight to float64. Arrow accepts a subset of what
+    the string path's checks accept, with the same values (tested); a chunk with any cell it
+    refuses, or a NaN (arrow also reads 'nan(...)', the checks do not), is parsed again as
+    strings and checked cell by cell: the same rows, reasons, values."""
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    typed = pcsv.ConvertOptions(
+        column_types={**{c: pa.float64() for c in known}, **{c: pa.string() for c in extras}},
+        include_columns=known + extras,
+        null_values=[],
+        strings_can_be_null=False,
+        quoted_strings_can_be_null=False,
+    )
+    strings = pcsv.ConvertOptions(
+        column_types={c: pa.string() for c in parse_names},
+        include_columns=known + extras,
+        strings_can_be_null=False,
+        quoted_strings_can_be_null=False,
+    )
+    return typed, strings
+
+
+def _parse_block(
+    text: bytes,
+    read_options: Any,
+    parse: Any,
+    conversions: tuple[Any, Any],
+    known: list[str],
+    malformed: list[int],
+) -> Any:
+    """One block of lines as a pyarrow Table: typed when every known cell is a number
+    (``_CSV_TYPED``), else as strings (``malformed`` then restarts with that parse);
+    pyarrow.ArrowInvalid when the strings cannot be parsed either."""
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    typed, strings = conversions
+    if _CSV_TYPED:
+        try:
+            table = pcsv.read_csv(
+                pa.BufferReader(text),
+                read_options=read_options,
+                parse_options=parse,
+                convert_options=typed,
+            )
+            for c in known:
+                col = table.column(c)
+                if col.null_count or np.isnan(col.to_numpy()).any():
+                    break
+            else:
+                return table
+        except pa.ArrowInvalid:
+            pass
+    malformed.clear()
+    return pcsv.read_csv(
+        pa.BufferReader(text),
+        read_options=read_options,
+        parse_options=parse,
+        convert_options=strings,
+    )
+
+
+def _skip_malformed(
+    malformed: list[int],
+    buf: bytes,
+    offsets: NDArray[np.intp],
+    line_numbers: NDArray[np.int64],
+    n_fields: int,
+    skips: _SkipCounter,
+) -> NDArray[np.int64]:
+    """Count the lines the parser skipped for a wrong number of fields (``malformed``:
+    1-based in the block), showing the first; the line numbers of the rows kept."""
+    bad_idx = np.asarray(malformed, dtype=np.int64) - 1  # 1-based in the buffer
+    bad_idx = bad_idx[(bad_idx >= 0) & (bad_idx < line_numbers.size)]
+    where = None
+    if bad_idx.size:
+        i = int(bad_idx[0])
+        first_text = buf[int(offsets[i]) : int(offsets[i + 1])].decode("utf-8", "replace").strip()
+        where = f"line {int(line_numbers[i])}: {_shown(first_text)}, expected {n_fields} fields"
+    skips.add("malformed", len(malformed), where)
+    keep = np.ones(line_numbers.size, dtype=bool)
+    keep[bad_idx] = False
+    kept: NDArray[np.int64] = line_numbers[keep]
+    return kept
 
 
 def _drop_unbalanced_quotes(
