@@ -220,7 +220,7 @@ def test_baseline_finds_creep_that_steps_miss() -> None:
     a = gravity_body(np.deg2rad(pitch), np.deg2rad(-20.0)) + gen.normal(0.0, sd, (m, 3))
     w = _windows(a, n, np.full(m, 20.0))
     assert detect_events("creep", w, sensor=sensor, rate_hz=10.0) == []
-    ev = detect_events("creep", w, sensor=sensor, rate_hz=10.0, baseline=(0.0, 3600.0 * 6))
+    ev = detect_events("creep", w, sensor=sensor, rate_hz=10.0, baseline_s=(0.0, 3600.0 * 6))
     assert ev and ev[-1].kind == "movement" and ev[0].t_start > 720 * 60.0
 
 

@@ -854,31 +854,31 @@ def _close_segments(
 
 
 def time_windows(
-    t: Array, t0: float, average_s: float
+    t_s: Array, t0_s: float, average_s: float
 ) -> tuple[NDArray[np.intp], NDArray[np.int64]]:
-    """Where the windows of ``t`` start, and their index k: sample i is in window k when
-    b_k <= t_i < b_(k+1), b_k = t0 + k average_s (the same b_k in every chunk).
+    """Where the windows of ``t_s`` start, and their index k: sample i is in window k when
+    b_k <= t_i < b_(k+1), b_k = t0_s + k average_s (the same b_k in every chunk).
 
     Time that increases (the usual case): the starts are found by a binary search of the
     boundaries, O(windows log n), not a pass over every sample; otherwise each sample's
     window is looked up.
     """
-    n = t.size
-    mono = bool(np.all(t[1:] >= t[:-1]))
-    lo, hi = (float(t[0]), float(t[-1])) if mono else (float(t.min()), float(t.max()))
-    k_lo = math.floor((lo - t0) / average_s) - 1
-    k_hi = math.floor((hi - t0) / average_s) + 1
+    n = t_s.size
+    mono = bool(np.all(t_s[1:] >= t_s[:-1]))
+    lo, hi = (float(t_s[0]), float(t_s[-1])) if mono else (float(t_s.min()), float(t_s.max()))
+    k_lo = math.floor((lo - t0_s) / average_s) - 1
+    k_hi = math.floor((hi - t0_s) / average_s) + 1
     if k_hi - k_lo > 4 * n + 16:  # a gap of many empty windows: label every sample
-        labels = np.floor((t - t0) / average_s).astype(np.int64)
+        labels = np.floor((t_s - t0_s) / average_s).astype(np.int64)
         starts = np.flatnonzero(np.concatenate(([True], labels[1:] != labels[:-1])))
         return starts, labels[starts]
-    b = t0 + average_s * np.arange(k_lo, k_hi + 1, dtype=np.float64)
+    b = t0_s + average_s * np.arange(k_lo, k_hi + 1, dtype=np.float64)
     if mono:
-        pos = np.searchsorted(t, b, side="left")
+        pos = np.searchsorted(t_s, b, side="left")
         starts = np.unique(np.concatenate(([0], pos[(pos > 0) & (pos < n)])))
-        seg = np.searchsorted(b, t[starts], side="right") - 1 + k_lo
+        seg = np.searchsorted(b, t_s[starts], side="right") - 1 + k_lo
         return starts, seg.astype(np.int64)
-    labels = (np.searchsorted(b, t, side="right") - 1 + k_lo).astype(np.int64)
+    labels = (np.searchsorted(b, t_s, side="right") - 1 + k_lo).astype(np.int64)
     starts = np.flatnonzero(np.concatenate(([True], labels[1:] != labels[:-1])))
     return starts, labels[starts]
 

@@ -177,7 +177,7 @@ def run_command(
             tmp,
             average_s=average_s,
             k=k,
-            baseline=_baseline(baseline),
+            baseline_s=_baseline(baseline),
             workers=workers or max(1, len(os.sched_getaffinity(0))),
             scheduler=scheduler,
             default_sensor=default_sensor,

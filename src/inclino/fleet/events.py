@@ -302,7 +302,7 @@ def detect_events(
     sensor: SensorModel,
     rate_hz: float,
     k: float = 5.0,
-    baseline: tuple[float, float] | None = None,
+    baseline_s: tuple[float, float] | None = None,
 ) -> list[Event]:
     """Events of one device (module docstring), in time order.
 
@@ -317,7 +317,7 @@ def detect_events(
     rate_hz : float, Hz
     k : float
         Threshold in predicted sigmas.
-    baseline : (t0, t1) or None, s
+    baseline_s : (t0, t1) or None, s
         Compare every later window with the mean of the windows whose centre lies in
         [t0, t1] (drift and creep); None: each window with the one before (steps).
 
@@ -334,7 +334,7 @@ def detect_events(
     events, stuck = _stuck(device, windows, model, refs, k)
     t_start = np.asarray(windows["t_start"], dtype=np.float64)
     t_end = np.asarray(windows["t_end"], dtype=np.float64)
-    if baseline is None:
+    if baseline_s is None:
         a = np.stack([windows["ax_g"], windows["ay_g"], windows["az_g"]], axis=1)
         n = np.asarray(windows["n_samples"], dtype=np.float64)
         t = np.asarray(windows["t"], dtype=np.float64)
@@ -350,7 +350,7 @@ def detect_events(
             if abs(ev.z_pitch) > k or abs(ev.z_roll) > k:  # else a transient (one window)
                 events.append(ev)
     else:
-        t0, t1 = baseline
+        t0, t1 = baseline_s
         t = np.asarray(windows["t"], dtype=np.float64)
         inside = (t >= t0) & (t <= t1) & ~stuck
         if not np.any(inside):

@@ -314,7 +314,7 @@ def finish_device(
     calibration: CalibrationResult | None,
     average_s: float,
     k: float,
-    baseline: tuple[float, float] | None,
+    baseline_s: tuple[float, float] | None,
     out: str | None,
     temperature_residual_g: float = 0.0,
     model_error: str | None = None,
@@ -378,7 +378,7 @@ def finish_device(
         events = [
             e.to_dict()
             for e in detect_events(
-                spec.device, table, sensor=model, rate_hz=rate or 1.0, k=k, baseline=baseline
+                spec.device, table, sensor=model, rate_hz=rate or 1.0, k=k, baseline_s=baseline_s
             )
         ]
         if out is not None and tables:
@@ -431,7 +431,7 @@ def run_fleet(
     *,
     average_s: float = 60.0,
     k: float = 5.0,
-    baseline: tuple[float, float] | None = None,
+    baseline_s: tuple[float, float] | None = None,
     workers: int = 2,
     scheduler: str | None = None,
     default_sensor: str | None = None,
@@ -454,7 +454,7 @@ def run_fleet(
         Window length.
     k : float
         Event threshold in predicted sigmas.
-    baseline : (t0, t1) or None, s
+    baseline_s : (t0, t1) or None, s
         Baseline period (:func:`inclino.fleet.events.detect_events`).
     workers : int
         LocalCluster worker processes (ignored with ``scheduler`` or ``client``).
@@ -491,7 +491,7 @@ def run_fleet(
         chunk_futures: dict[str, list[Any]] = {}
         for spec in devices:
             device_future, chunk_futures[spec.device] = _submit_device(
-                client, spec, out_dir, average_s=average_s, k=k, baseline=baseline,
+                client, spec, out_dir, average_s=average_s, k=k, baseline_s=baseline_s,
                 default_sensor=default_sensor, rate_hz=rate_hz,
                 temperature_residual_g=temperature_residual_g, chunk_rows=chunk_rows,
                 task_rows=task_rows,
@@ -507,7 +507,7 @@ def run_fleet(
                 cluster.close()
     elapsed = time.perf_counter() - t0
     ordered = [results[s.device] for s in devices]
-    summary = _summary(ordered, average_s=average_s, k=k, baseline=baseline, elapsed=elapsed)
+    summary = _summary(ordered, average_s=average_s, k=k, baseline_s=baseline_s, elapsed=elapsed)
     _write_events(out_dir / "events.csv", ordered)
     write_text_atomic(out_dir / "summary.json", dumps(summary) + "\n", force=True)
     if page:
@@ -524,7 +524,7 @@ def _submit_device(
     *,
     average_s: float,
     k: float,
-    baseline: tuple[float, float] | None,
+    baseline_s: tuple[float, float] | None,
     default_sensor: str | None,
     rate_hz: float | None,
     temperature_residual_g: float,
@@ -575,7 +575,7 @@ def _submit_device(
         calibration=cal,
         average_s=average_s,
         k=k,
-        baseline=baseline,
+        baseline_s=baseline_s,
         out=str(out_dir.resolve()),
         temperature_residual_g=temperature_residual_g,
         model_error=err,
@@ -624,7 +624,7 @@ def _summary(
     *,
     average_s: float,
     k: float,
-    baseline: tuple[float, float] | None,
+    baseline_s: tuple[float, float] | None,
     elapsed: float,
 ) -> dict[str, Any]:
     skipped_total: dict[str, int] = {}
@@ -640,7 +640,7 @@ def _summary(
         "format_version": 1,
         "average_s": average_s,
         "k": k,
-        "baseline_s": None if baseline is None else list(baseline),
+        "baseline_s": None if baseline_s is None else list(baseline_s),
         "devices": len(results),
         "samples": samples,
         "windows": sum(r.windows for r in results),
