@@ -1,9 +1,11 @@
 """The demo: the paper's whole study on the embedded default, as one HTML report.
 
-:func:`run_demo` calls the public API of each part of inclino in order (error model and
-the paper's Figs 3-6 with exact and Monte Carlo, noise, sensor model, selection, turntable
-experiment, calibration) and writes ``report.html`` with the data behind every figure and
-table. A section that fails raises.
+The demo is a study plus a rendering: :func:`build_demo_study` computes it (the public API
+of each part of inclino in order: error model and the paper's Figs 3-6 with exact and
+Monte Carlo, noise, sensor model, turntable experiment, fit, calibration, selection) into a
+:class:`DemoStudy`; :func:`render_demo` draws it into a
+:class:`~inclino.report.document.Report`; :func:`run_demo` does both and writes
+``report.html`` with the data behind every figure and table. A section that fails raises.
 
 Default: the paper's part, ADXL325, from the catalog with the paper's settings: the
 accelerometer error N(0.012 g_n, (0.001 g_n)^2) on each axis of its Section 3 for Figs 3-6;
@@ -20,15 +22,32 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from .random import RngLike
-from .report import ReportFiles, StudyInputs, build_study_report, write_report
-from .sensor.error_source import PAPER_BIAS_G, PAPER_NOISE_G, AccelErrorSource, GaussianAccelError
+from .report import (
+    Report,
+    ReportFiles,
+    Study,
+    StudyInputs,
+    build_study,
+    render_study_report,
+    write_report,
+)
+from .sensor.error_source import PAPER_BIAS_G, PAPER_NOISE_G, GaussianAccelError
+from .sensor.model import SensorModel
 
-__all__ = ["DEMO_PART", "DEMO_SAMPLES", "DemoResult", "demo_sensor", "run_demo"]
+__all__ = [
+    "DEMO_PART",
+    "DEMO_SAMPLES",
+    "DemoResult",
+    "DemoStudy",
+    "build_demo_study",
+    "demo_sensor",
+    "render_demo",
+    "run_demo",
+]
 
 #: The paper's part (Bai, Zhang, Liu 2013, Section 4).
 DEMO_PART = "ADXL325"
@@ -62,11 +81,27 @@ class DemoResult:
     elapsed_s: float
 
 
-def demo_sensor() -> tuple[AccelErrorSource, str]:
+@dataclass(frozen=True)
+class DemoStudy:
+    """The demo's study, computed and not yet drawn.
+
+    Attributes
+    ----------
+    study : Study
+        Every section's results.
+    compute_s : float
+        Wall-clock time of the computation (s).
+    """
+
+    study: Study
+    compute_s: float
+
+
+def demo_sensor() -> tuple[SensorModel, str]:
     """The demo's sensor: the catalog's ADXL325 with the paper's bias and noise."""
     from .sensor import load_sensor
 
-    model: Any = load_sensor(DEMO_PART, adc_bits=DEMO_ADC_BITS)
+    model = load_sensor(DEMO_PART, adc_bits=DEMO_ADC_BITS)
     replaced = ("zero_g_offset_mg", "noise_density_ug_per_rthz", "noise_rms_mg")
     notes = tuple(
         n
@@ -77,12 +112,6 @@ def demo_sensor() -> tuple[AccelErrorSource, str]:
         "zero-g offset)",
         f"noise: the paper's {PAPER_NOISE_G:g} g (1 sd) on each axis",
     )
-    changes: dict[str, Any] = {
-        "bias_g": np.full(3, PAPER_BIAS_G),
-        "noise_rms_g": np.full(3, PAPER_NOISE_G),
-        "noise_density_g_per_rthz": None,
-        "notes": notes,
-    }
     lsb = model.lsb_g
     label = (
         f"{DEMO_PART} from the catalog (range, sensitivity and its tolerance as a scale "
@@ -90,7 +119,69 @@ def demo_sensor() -> tuple[AccelErrorSource, str]:
         f"on each axis, through a {DEMO_ADC_BITS}-bit A/D converter"
         + (f" (LSB {lsb * 1e3:.3g} mg)" if lsb is not None else "")
     )
-    return replace(model, **changes), label
+    demo = replace(
+        model,
+        bias_g=np.full(3, PAPER_BIAS_G),
+        noise_rms_g=np.full(3, PAPER_NOISE_G),
+        noise_density_g_per_rthz=None,
+        notes=notes,
+    )
+    return demo, label
+
+
+def build_demo_study(
+    work_dir: Path,
+    *,
+    samples: int = DEMO_SAMPLES,
+    experiment_samples: int = DEMO_EXPERIMENT_SAMPLES,
+    rng: RngLike = 0,
+    progress: Callable[[str], None] | None = None,
+) -> DemoStudy:
+    """Compute the paper's study end to end (nothing drawn).
+
+    Parameters
+    ----------
+    work_dir : Path
+        Created if needed; gets the simulated turntable recordings and their calibration.
+    samples : int
+        Monte Carlo draws per attitude.
+    experiment_samples : int
+        Samples per position of the virtual turntable experiment.
+    rng : seed or Generator
+        Seed of every random step (the demo is reproducible).
+    progress : callable, optional
+        Called with a short message before each step that takes more than a moment.
+    """
+    t0 = time.perf_counter()
+    sensor, sensor_label = demo_sensor()
+    inputs = StudyInputs(
+        error=GaussianAccelError.paper(),
+        error_label="the paper's N(0.012 g, 0.001 g) on each axis (Section 3)",
+        sensor=sensor,
+        sensor_label=sensor_label,
+        part=DEMO_PART,
+        samples=samples,
+        experiment_samples=experiment_samples,
+        rng=rng,
+        progress=progress or (lambda _m: None),
+        work_dir=work_dir,
+    )
+    study = build_study(inputs)
+    return DemoStudy(study=study, compute_s=time.perf_counter() - t0)
+
+
+def render_demo(demo: DemoStudy) -> Report:
+    """Draw the demo's study into its report (every section, the demo's title)."""
+    return render_study_report(
+        demo.study,
+        title="inclino demo: the paper's study, end to end",
+        subtitle=(
+            "Bai, Zhang, Liu (2013), 'Error modeling and analysis of inclinometer based "
+            "on digital accelerometer': its error model and simulation, reproduced and "
+            "carried further, for its part, the ADXL325."
+        ),
+        extra_inputs=(("made by", "inclino demo"),),
+    )
 
 
 def run_demo(
@@ -108,14 +199,8 @@ def run_demo(
     out_dir : Path
         Created if needed; gets ``report.html``, ``report.json``, ``data/`` and
         ``recordings/`` (the simulated turntable recordings and their calibration).
-    samples : int
-        Monte Carlo draws per attitude.
-    experiment_samples : int
-        Samples per position of the virtual turntable experiment.
-    rng : seed or Generator
-        Seed of every random step (the demo is reproducible).
-    progress : callable, optional
-        Called with a short message before each step that takes more than a moment.
+    samples, experiment_samples, rng, progress
+        As :func:`build_demo_study`.
 
     Returns
     -------
@@ -123,29 +208,14 @@ def run_demo(
     """
     say = progress or (lambda _m: None)
     t0 = time.perf_counter()
-    sensor, sensor_label = demo_sensor()
-    inputs = StudyInputs(
-        error=GaussianAccelError.paper(),
-        error_label="the paper's N(0.012 g, 0.001 g) on each axis (Section 3)",
-        sensor=sensor,
-        sensor_label=sensor_label,
-        part=DEMO_PART,
+    demo = build_demo_study(
+        out_dir / "recordings",
         samples=samples,
         experiment_samples=experiment_samples,
         rng=rng,
         progress=say,
-        work_dir=out_dir / "recordings",
     )
-    report = build_study_report(
-        inputs,
-        title="inclino demo: the paper's study, end to end",
-        subtitle=(
-            "Bai, Zhang, Liu (2013), 'Error modeling and analysis of inclinometer based "
-            "on digital accelerometer': its error model and simulation, reproduced and "
-            "carried further, for its part, the ADXL325."
-        ),
-        extra_inputs=(("made by", "inclino demo"),),
-    )
+    report = render_demo(demo)
     say("writing the report")
     built_s = time.perf_counter() - t0
     report = replace(

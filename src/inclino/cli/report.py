@@ -5,17 +5,18 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import click
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..demo import DemoResult
 from ..errors import InputError
 from ..io.atomic import atomic_folder, check_output_folder
-from ..report import StudyInputs, build_study_report, write_report
+from ..report import StudyInputs, build_study, render_study_report, write_report
 from ..report.write import ReportFiles
 from ..sensor.error_source import PAPER_BIAS_G, PAPER_NOISE_G, AccelErrorSource, GaussianAccelError
+from ..sensor.model import SensorModel
 from ._options import FloatTriple, force_option, relocated
 from ._sensor_options import TemperatureRange
 from .demo import print_summary
@@ -23,27 +24,28 @@ from .demo import print_summary
 __all__ = ["command"]
 
 
-def _fmt(v: Any) -> str:
+def _fmt(v: ArrayLike) -> str:
     vals = [float(x) for x in np.asarray(v).ravel()]
     return f"{vals[0]:g}" if len(set(vals)) == 1 else ",".join(f"{x:g}" for x in vals)
 
 
-def _part_sensor(part: str, bias_g: Any, noise_g: Any) -> tuple[AccelErrorSource, str]:
+def _part_sensor(
+    part: str, bias_g: ArrayLike | None, noise_g: ArrayLike | None
+) -> tuple[SensorModel, str]:
     """The catalog part as a sensor model (bias/noise replaced when given)."""
     from ..sensor import load_sensor
 
-    model: Any = load_sensor(part)
+    model = load_sensor(part)
     label = f"{part} from the catalog (sensor model)"
-    changes: dict[str, Any] = {}
     if bias_g is not None:
-        changes["bias_g"] = np.asarray(bias_g, dtype=np.float64)
+        model = replace(model, bias_g=np.asarray(bias_g, dtype=np.float64))
         label += f", bias {_fmt(bias_g)} g"
     if noise_g is not None:
-        changes.update(
-            noise_rms_g=np.asarray(noise_g, dtype=np.float64), noise_density_g_per_rthz=None
+        model = replace(
+            model, noise_rms_g=np.asarray(noise_g, dtype=np.float64), noise_density_g_per_rthz=None
         )
         label += f", noise {_fmt(noise_g)} g"
-    return (replace(model, **changes) if changes else model), label
+    return model, label
 
 
 @click.command("report")
@@ -237,8 +239,9 @@ def command(
             progress=lambda msg: click.echo(f"  {msg} ...", err=True),
             work_dir=tmp / "recordings",
         )
-        report = build_study_report(
-            inputs, title=title, extra_inputs=(("made by", "inclino report"),)
+        study = build_study(inputs)
+        report = render_study_report(
+            study, title=title, extra_inputs=(("made by", "inclino report"),)
         )
         click.echo("  writing the report ...", err=True)
         built = f"{time.perf_counter() - t0:.1f} s to compute and draw"
