@@ -159,7 +159,7 @@ def experiment_part(inputs: StudyInputs, work_dir: Path) -> ExperimentStudy:
 
 def injected_parameters(sensor: AccelErrorSource) -> dict[str, float]:
     """The sensor's own bias, scale and misalignment (a SensorModel's), by fit name
-    (bias_x, scale_x, mis_xy, ...); empty for a source without them."""
+    (bias_x, scale_x, mis_xy, ...): the terms the source has (a Gaussian error: its bias)."""
     out: dict[str, float] = {}
     for i, ax in enumerate("xyz"):
         b = getattr(sensor, "bias_g", None)
