@@ -203,3 +203,16 @@ def test_a_study_is_frozen_and_typed(study: Study) -> None:
         sel.trange = "x"  # type: ignore[misc]
     with pytest.raises(AttributeError):
         study.noise = None  # type: ignore[misc]
+
+
+def test_error_models_of_a_part_or_a_gaussian() -> None:
+    from inclino.report.sensors import error_models
+
+    g = error_models(None, noise_g=[0.001, 0.002, 0.003])
+    assert g.sensor is None and g.sensor_label == ""
+    assert g.error_label == "Gaussian: bias 0.012 g, noise 0.001,0.002,0.003 g on each axis"
+    assert [r.noise_std_mg for r in error_at_rest(g.error)] == pytest.approx([1.0, 2.0, 3.0])
+    p = error_models("ADXL355", bias_g=0.002)
+    assert p.sensor is p.error and p.error_label == p.sensor_label
+    assert p.sensor_label == "ADXL355 from the catalog (sensor model), bias 0.002 g"
+    assert injected_parameters(p.error)["bias_y"] == pytest.approx(0.002)

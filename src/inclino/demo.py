@@ -33,6 +33,7 @@ from .report import (
     StudyInputs,
     build_study,
     render_study_report,
+    with_run_time,
     write_report,
 )
 from .sensor.error_source import PAPER_BIAS_G, PAPER_NOISE_G, GaussianAccelError
@@ -217,10 +218,7 @@ def run_demo(
     )
     report = render_demo(demo)
     say("writing the report")
-    built_s = time.perf_counter() - t0
-    report = replace(
-        report, inputs=(*report.inputs, ("run time", f"{built_s:.1f} s to compute and draw"))
-    )
+    report = with_run_time(report, time.perf_counter() - t0)
     files = write_report(report, out_dir)
     elapsed = time.perf_counter() - t0
     return DemoResult(

@@ -3,49 +3,22 @@
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import click
 import numpy as np
-from numpy.typing import ArrayLike
 
 from ..demo import DemoResult
 from ..errors import InputError
 from ..io.atomic import atomic_folder, check_output_folder
-from ..report import StudyInputs, build_study, render_study_report, write_report
+from ..report import StudyInputs, build_study, render_study_report, with_run_time, write_report
+from ..report.sensors import error_models
 from ..report.write import ReportFiles
-from ..sensor.error_source import PAPER_BIAS_G, PAPER_NOISE_G, AccelErrorSource, GaussianAccelError
-from ..sensor.model import SensorModel
 from ._options import FloatTriple, force_option, relocated
 from ._sensor_options import TemperatureRange
 from .demo import print_summary
 
 __all__ = ["command"]
-
-
-def _fmt(v: ArrayLike) -> str:
-    vals = [float(x) for x in np.asarray(v).ravel()]
-    return f"{vals[0]:g}" if len(set(vals)) == 1 else ",".join(f"{x:g}" for x in vals)
-
-
-def _part_sensor(
-    part: str, bias_g: ArrayLike | None, noise_g: ArrayLike | None
-) -> tuple[SensorModel, str]:
-    """The catalog part as a sensor model (bias/noise replaced when given)."""
-    from ..sensor import load_sensor
-
-    model = load_sensor(part)
-    label = f"{part} from the catalog (sensor model)"
-    if bias_g is not None:
-        model = replace(model, bias_g=np.asarray(bias_g, dtype=np.float64))
-        label += f", bias {_fmt(bias_g)} g"
-    if noise_g is not None:
-        model = replace(
-            model, noise_rms_g=np.asarray(noise_g, dtype=np.float64), noise_density_g_per_rthz=None
-        )
-        label += f", noise {_fmt(noise_g)} g"
-    return model, label
 
 
 @click.command("report")
@@ -204,26 +177,13 @@ def command(
 
         part = load_catalog().get(part).name  # InputError naming close matches if unknown
     t0 = time.perf_counter()
-    bias = bias_g if bias_g is not None else PAPER_BIAS_G
-    noise = noise_g if noise_g is not None else PAPER_NOISE_G
-    gaussian = GaussianAccelError.from_std(bias, noise)
-    g_label = (
-        f"Gaussian: bias {_fmt(gaussian.bias_g)} g, noise {_fmt(gaussian.noise_std_g)} "
-        "g on each axis"
-    )
-    sensor: AccelErrorSource | None = None
-    sensor_label = ""
-    error: AccelErrorSource = gaussian
-    error_label = g_label
-    if part is not None:
-        sensor, sensor_label = _part_sensor(part, bias_g, noise_g)
-        error, error_label = sensor, sensor_label
+    models = error_models(part, bias_g, noise_g)
     with atomic_folder(out_dir, force=force, inputs=(recording, calibration)) as tmp:
         inputs = StudyInputs(
-            error=error,
-            error_label=error_label,
-            sensor=sensor,
-            sensor_label=sensor_label,
+            error=models.error,
+            error_label=models.error_label,
+            sensor=models.sensor,
+            sensor_label=models.sensor_label,
             part=part,
             recording=recording,
             recording_unit=unit,
@@ -244,8 +204,7 @@ def command(
             study, title=title, extra_inputs=(("made by", "inclino report"),)
         )
         click.echo("  writing the report ...", err=True)
-        built = f"{time.perf_counter() - t0:.1f} s to compute and draw"
-        report = replace(report, inputs=(*report.inputs, ("run time", built)))
+        report = with_run_time(report, time.perf_counter() - t0)
         files = write_report(report, tmp, force=True)
     files = _relocated_files(files, tmp, out_dir)
     print_summary(

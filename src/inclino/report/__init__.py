@@ -16,7 +16,7 @@ commands imports it.
 
 from __future__ import annotations
 
-from .compose import build_study_report, render_study_report
+from .compose import build_study_report, render_study_report, with_run_time
 from .document import Figure, Report, Section, Table, safe_name
 from .html import render_html
 from .images import figure_png_base64, figure_svg
@@ -45,5 +45,6 @@ __all__ = [
     "render_sections",
     "render_study_report",
     "safe_name",
+    "with_run_time",
     "write_report",
 ]

@@ -8,13 +8,14 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 from .document import Report
 from .inputs import StudyInputs
 from .sections import SECTION_BUILDERS, SectionBuilder, render_sections
 from .study import Study, build_study
 
-__all__ = ["build_study_report", "render_study_report"]
+__all__ = ["build_study_report", "render_study_report", "shown_inputs", "with_run_time"]
 
 
 def build_study_report(
@@ -57,7 +58,30 @@ def render_study_report(
     from .. import __version__
 
     sections = render_sections(study, builders)
-    inputs = study.inputs
+    shown = [*shown_inputs(study.inputs), *extra_inputs]
+    summary = tuple(h for s in sections for h in s.highlights)
+    lead = tuple(line for s in sections for line in s.lead)
+    return Report(
+        title=title,
+        subtitle=subtitle,
+        sections=tuple(sections),
+        inputs=tuple(shown),
+        summary=summary,
+        version=__version__,
+        lead=lead,
+    )
+
+
+def with_run_time(report: Report, seconds: float) -> Report:
+    """The report with its run time shown among its inputs ("x s to compute and draw")."""
+    return replace(
+        report, inputs=(*report.inputs, ("run time", f"{seconds:.1f} s to compute and draw"))
+    )
+
+
+def shown_inputs(inputs: StudyInputs) -> list[tuple[str, str]]:
+    """What a report says it was made from: its error models, files, Monte Carlo draws,
+    conventions and the selection's question, as (label, text) pairs."""
     shown: list[tuple[str, str]] = [("error model", inputs.error_label)]
     if inputs.sensor is not None:
         shown.append(("experiment's sensor", inputs.sensor_label or "a sensor model"))
@@ -84,15 +108,4 @@ def render_study_report(
             f"{inputs.temperature_c[0]:g}..{inputs.temperature_c[1]:g} degC",
         ),
     ]
-    shown += list(extra_inputs)
-    summary = tuple(h for s in sections for h in s.highlights)
-    lead = tuple(line for s in sections for line in s.lead)
-    return Report(
-        title=title,
-        subtitle=subtitle,
-        sections=tuple(sections),
-        inputs=tuple(shown),
-        summary=summary,
-        version=__version__,
-        lead=lead,
-    )
+    return shown

@@ -8,6 +8,7 @@ import numpy as np
 
 from ...sensor.catalog import PartSpec, load_catalog
 from ...sensor.error_source import AccelErrorSource
+from ...units import MG_PER_G
 from ..inputs import StudyInputs
 
 __all__ = ["ErrorAtRest", "SensorStudy", "error_at_rest", "is_noiseless", "sensor_study"]
@@ -55,7 +56,8 @@ def error_at_rest(error: AccelErrorSource) -> tuple[ErrorAtRest, ...]:
     cov = np.asarray(error.noise_covariance(a), dtype=np.float64).reshape(3, 3)
     sd = np.sqrt(np.diag(cov))
     return tuple(
-        ErrorAtRest(ax, float(mu[i]) * 1e3, float(sd[i]) * 1e3) for i, ax in enumerate("xyz")
+        ErrorAtRest(ax, float(mu[i]) * MG_PER_G, float(sd[i]) * MG_PER_G)
+        for i, ax in enumerate("xyz")
     )
 
 

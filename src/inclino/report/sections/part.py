@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from ..compute.selection import PAPER_PART
+from ..compute.selection import PAPER_PART, PartStudy, SelectionStudy
 from ..document import Figure, Section, Table
 from ..study import Study
 from ._figures import budget_svg
@@ -17,15 +17,9 @@ __all__ = ["render"]
 _BUDGET_SETTING = "calT"
 
 
-def render(study: Study) -> Section | None:
-    """The part in every setting and its budget (none without a part)."""
-    sel, mine = study.selection, study.part
-    if sel is None or mine is None:
-        return None
-    inp = study.inputs
-    name, by = mine.name, mine.by_setting
-    settings = sel.settings
-    whose = "The paper's part" if name == PAPER_PART else "Your part"
+def _settings_table(study: Study, mine: PartStudy, sel: SelectionStudy) -> Table:
+    """The part's verdict, errors (deg), dominant term and gaps in every setting."""
+    inp, name, by, settings = study.inputs, mine.name, mine.by_setting, sel.settings
     rows = tuple(
         (
             st.column,
@@ -38,6 +32,34 @@ def render(study: Study) -> Section | None:
         )
         for st in settings
     )
+    return Table(
+        "part-settings",
+        f"{name} against {inp.target_deg:g} deg over ±{inp.pitch_range_deg:g} deg",
+        (
+            "setting",
+            "verdict",
+            "pitch error (deg)",
+            "roll error (deg)",
+            "dominant term",
+            "figures missing",
+            "note",
+        ),
+        rows,
+        "Worst case at 3 sigma, atan2 pitch, every roll. Settings: "
+        + "; ".join(f"{st.column}: {st.text}" for st in settings)
+        + ".",
+    )
+
+
+def render(study: Study) -> Section | None:
+    """The part in every setting and its budget (none without a part)."""
+    sel, mine = study.selection, study.part
+    if sel is None or mine is None:
+        return None
+    inp = study.inputs
+    name, by = mine.name, mine.by_setting
+    settings = sel.settings
+    whose = "The paper's part" if name == PAPER_PART else "Your part"
     c = by[_BUDGET_SETTING]
     clauses = "; ".join(
         f"{st.column}: {by[st.key].verdict} ({err_text(by[st.key])})"
@@ -57,23 +79,7 @@ def render(study: Study) -> Section | None:
             f"'{settings[3].column}'.",
         ),
         (
-            Table(
-                "part-settings",
-                f"{name} against {inp.target_deg:g} deg over ±{inp.pitch_range_deg:g} deg",
-                (
-                    "setting",
-                    "verdict",
-                    "pitch error (deg)",
-                    "roll error (deg)",
-                    "dominant term",
-                    "figures missing",
-                    "note",
-                ),
-                rows,
-                "Worst case at 3 sigma, atan2 pitch, every roll. Settings: "
-                + "; ".join(f"{st.column}: {st.text}" for st in settings)
-                + ".",
-            ),
+            _settings_table(study, mine, sel),
             Figure(
                 "budget-part",
                 f"Error budget of the {name}: {settings[3].column}",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from ...sensor.catalog import PartSpec
+from ...units import G_N_MPS2
 from ..compute.sensor import ErrorAtRest
 from ..document import Figure, Section, Table
 from ..study import Study
@@ -68,7 +69,7 @@ def render(study: Study) -> Section | None:
             "Accelerometer error at rest, level",
             _AT_REST_COLUMNS,
             _rows(s.error_at_rest),
-            "mg = 1e-3 g_n (9.80665 m/s^2). From the error source's mean_reading and "
+            f"mg = 1e-3 g_n ({G_N_MPS2:g} m/s^2). From the error source's mean_reading and "
             "noise_covariance at a = (0, 0, 1 g).",
         )
     )
