@@ -67,9 +67,14 @@ def _before_after(exp: ExperimentStudy, comp: CompensationStudy) -> list[Row]:
     """The largest |mean error| per protocol and angle, raw and compensated (deg)."""
     rows: list[Row] = []
     for n, rec in exp.analyses.items():
-        for curve in ("pitch", "roll"):
-            b = np.nanmax(np.abs(getattr(rec.analysis.stats, f"{curve}_error_mean")))
-            a = np.nanmax(np.abs(getattr(comp.after[n].analysis.stats, f"{curve}_error_mean")))
+        raw, done = rec.analysis.stats, comp.after[n].analysis.stats
+        curves = (
+            ("pitch", raw.pitch_error_mean, done.pitch_error_mean),
+            ("roll", raw.roll_error_mean, done.roll_error_mean),
+        )
+        for curve, before_rad, after_rad in curves:
+            b = np.nanmax(np.abs(before_rad))
+            a = np.nanmax(np.abs(after_rad))
             rows.append((n, curve, math.degrees(b), math.degrees(a)))
     return rows
 
