@@ -556,7 +556,19 @@ def iter_tilt(
     range_g: float | None = None
     have_temp: bool | None = None
     notes: tuple[str, ...] = ()
-    model: SensorModel | None = None
+
+    def angles(rec: Recording | None, a_g: Array | None, keep: Any) -> TiltTable:
+        """The rows of the windows this chunk completes (None: the end, the open one)."""
+        assert rate is not None
+        rows = _windows(
+            rec, a_g, keep, state=state, rate=rate, average_s=average_s,
+            average_samples=average_samples, range_g=range_g, have_temp=bool(have_temp),
+            final=rec is None,
+        )  # fmt: skip
+        return window_angles(
+            rows, noise, rate, cal_error, cal, temp_res, formula, gravity_g, have_temp
+        )
+
     chunks = recording_chunks(
         source,
         calibration=cal,
@@ -576,13 +588,9 @@ def iter_tilt(
             yield _empty_table(False, rec.skipped, rec.skipped.total)
             continue
         if rate is None:  # the first chunk with samples: its rate, the noise, the notes
-            rate = sample_rate_hz(rec, rate_hz)
-            if sensor is not None:
-                model = resolve_sensor(sensor, rate)
-                noise = WindowNoise.from_sensor(model, rate)
-                range_g = model.range_g
-            have_temp = rec.temperature_c is not None
-            notes = _notes(model, noise, cal, have_temp, temp_res)
+            rate, noise, range_g, have_temp, notes = _stream_setup(
+                rec, rate_hz, sensor, cal, temp_res
+            )
         a_g, keep, fill = calibrated_chunk(rec, cal, to_g, state)
         skipped = rec.skipped
         if fill:
@@ -592,21 +600,7 @@ def iter_tilt(
         state["used"] += rec.n - (fill[0] if fill else 0)
         n_in = rec.n + rec.skipped.total
         state["read"] += n_in
-        rows = _windows(
-            rec,
-            a_g,
-            keep,
-            state=state,
-            rate=rate,
-            average_s=average_s,
-            average_samples=average_samples,
-            range_g=range_g,
-            have_temp=bool(have_temp),
-            final=False,
-        )
-        table = window_angles(
-            rows, noise, rate, cal_error, cal, temp_res, formula, gravity_g, have_temp
-        )
+        table = angles(rec, a_g, keep)
         yield replace(table, skipped=skipped, samples_read=n_in, notes=notes)
         notes = ()
         if progress is not None:
@@ -614,19 +608,25 @@ def iter_tilt(
     if rate is None or state["used"] == 0:  # as read_recording: no result on nothing
         why = skipped_all.describe() if skipped_all else "no data rows"
         raise InputError(f"{source_name or 'the input'}: no usable samples ({why})")
-    rows = _windows(
-        None,
-        None,
-        None,
-        state=state,
-        rate=rate,
-        average_s=average_s,
-        average_samples=average_samples,
-        range_g=range_g,
-        have_temp=bool(have_temp),
-        final=True,
-    )
-    yield window_angles(rows, noise, rate, cal_error, cal, temp_res, formula, gravity_g, have_temp)
+    yield angles(None, None, None)
+
+
+def _stream_setup(
+    rec: Recording,
+    rate_hz: float | None,
+    sensor: SensorModel | str | Path | None,
+    cal: CalibrationResult | None,
+    temp_res: Array,
+) -> tuple[float, WindowNoise, float | None, bool, tuple[str, ...]]:
+    """From the first chunk with samples: the rate (Hz), the window noise model, the
+    full scale (g_n, None: unknown), whether there is a temperature column, and the notes
+    on what the sigma leaves out."""
+    rate = sample_rate_hz(rec, rate_hz)
+    model = None if sensor is None else resolve_sensor(sensor, rate)
+    noise = WindowNoise.none() if model is None else WindowNoise.from_sensor(model, rate)
+    have_temp = rec.temperature_c is not None
+    notes = _notes(model, noise, cal, have_temp, temp_res)
+    return rate, noise, None if model is None else model.range_g, have_temp, notes
 
 
 def _check_options(formula: str, average_s: float | None, average_samples: int | None) -> None:
