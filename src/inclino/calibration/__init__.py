@@ -11,17 +11,30 @@ Estimators (each returns a frozen :class:`CalibrationResult`):
   |M (a - b)| = g.
 
 :func:`residual_error_model` turns a result's covariance into an accelerometer error source
-for :func:`inclino.design.propagation.propagate` (predicted tilt accuracy after compensation).
+for :func:`inclino.design.propagation.propagate` (predicted tilt accuracy after compensation);
+:func:`turntable_covariance`, :func:`six_position_covariance` and
+:func:`multi_position_covariance` predict the covariance each estimator would report for a
+nominal sensor (sensor selection's calibration plans).
 """
 
 from __future__ import annotations
 
-from .multi_position import calibrate_multi_position, calibrate_multi_position_search
+from .multi_position import (
+    calibrate_multi_position,
+    calibrate_multi_position_search,
+    multi_position_covariance,
+)
 from .result import FORMAT_VERSION, CalibrationResult, TemperatureModel
-from .six_position import SIX_POSITIONS, calibrate_six_position, detect_six_positions, read_sections
+from .six_position import (
+    SIX_POSITIONS,
+    calibrate_six_position,
+    detect_six_positions,
+    read_sections,
+    six_position_covariance,
+)
 from .static import StaticIntervals, detect_static
 from .temperature import fit_temperature
-from .turntable import TurntableSums, calibrate_turntable, reference_accel
+from .turntable import TurntableSums, calibrate_turntable, reference_accel, turntable_covariance
 from .uncertainty import CalibratedAccelError, residual_error_model
 
 __all__ = [
@@ -39,7 +52,10 @@ __all__ = [
     "detect_six_positions",
     "detect_static",
     "fit_temperature",
+    "multi_position_covariance",
     "read_sections",
     "reference_accel",
     "residual_error_model",
+    "six_position_covariance",
+    "turntable_covariance",
 ]

@@ -40,6 +40,7 @@ __all__ = [
     "calibrate_multi_position_search",
     "magnitude_jacobian",
     "magnitude_residual",
+    "multi_position_covariance",
     "MIN_INTERVALS",
 ]
 
@@ -88,6 +89,25 @@ def _embed_covariance(cov9: Array) -> Array:
     cov = np.zeros((12, 12))
     cov[np.ix_(idx, idx)] = cov9
     return cov
+
+
+def multi_position_covariance(means: ArrayLike, variance: ArrayLike) -> Array:
+    """Covariance of [b, M row by row] (12, 12) the 9-parameter fit reports for a sensor
+    at its nominal calibration (b = 0, U = I), static interval means ``means`` (K, 3)
+    and per-axis variance of each mean ``variance`` (3,), both in unit_in (squared).
+
+    (J^T W J)^-1, J = :func:`magnitude_jacobian` at the nominal theta, W = 1 / var(|a_k|)
+    with var(|a_k|) = u_k^T diag(variance) u_k (first order, u_k = a_k); the Cramer-Rao
+    bound of the fit (module docstring), embedded in 12 x 12 with zeros for the fixed
+    lower triangle of M.
+    """
+    accel = np.asarray(means, dtype=np.float64)
+    var = np.asarray(variance, dtype=np.float64)
+    theta0 = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0])
+    jac = magnitude_jacobian(theta0, accel)  # (K, 9)
+    var_r = np.maximum((accel**2) @ var, 1e-30)  # |a| noise: u^T diag(var) u
+    cov9 = np.asarray(np.linalg.inv(jac.T @ (jac / var_r[:, None])), dtype=np.float64)
+    return _embed_covariance(cov9)
 
 
 def calibrate_multi_position(

@@ -16,10 +16,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
 from ..tilt import gravity_body
-from ._linear import fit_linear_moments
+from ._linear import fit_linear, fit_linear_moments
 from .result import UNITS_IN, CalibrationResult, default_gravity, default_unit_out
 
-__all__ = ["TurntableSums", "calibrate_turntable", "reference_accel"]
+__all__ = ["TurntableSums", "calibrate_turntable", "reference_accel", "turntable_covariance"]
 
 #: Distinct orientations a turntable recording may hold (kept to count them): beyond it the
 #: file is not a turntable recording, and the set would grow with the file.
@@ -32,6 +32,28 @@ def reference_accel(pitch_rad: ArrayLike, roll_rad: ArrayLike, gravity: float) -
     """True specific force at rest, g (-sin theta, cos theta sin gamma, cos theta cos gamma)
     (paper Eq. 2); shape (..., 3), in the unit of ``gravity``."""
     return gravity * gravity_body(np.asarray(pitch_rad, float), np.asarray(roll_rad, float))
+
+
+def turntable_covariance(
+    accel_true: ArrayLike, variance: ArrayLike, *, gravity: float
+) -> tuple[Array, tuple[str, ...]]:
+    """Covariance of [b, M row by row] (12, 12) the turntable fit reports for a sensor at
+    its nominal calibration (a_raw = a_true), and the fit's warnings (unexcited parameters).
+
+    Parameters
+    ----------
+    accel_true : array_like, shape (P, 3), unit_out
+        The specific force at each position (one reading per position, its mean).
+    variance : array_like, shape (3,), unit_in^2
+        Variance of each position's reading per axis: the residual variance s_i^2 of the
+        linear fit (:mod:`inclino.calibration._linear`), whose covariance is
+        s_i^2 (X^T X)^-1 where the positions excite every parameter.
+    gravity : float, unit_out
+    """
+    true = np.asarray(accel_true, dtype=np.float64)
+    floor = np.maximum(np.asarray(variance, dtype=np.float64), 1e-30)
+    fit = fit_linear(true, true, gravity=gravity, noise_var_floor=floor)
+    return fit.covariance, fit.warnings
 
 
 def calibrate_turntable(

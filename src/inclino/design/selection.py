@@ -42,10 +42,14 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ..calibration import CalibrationResult, residual_error_model
-from ..calibration._linear import fit_linear
-from ..calibration.multi_position import UPPER_INDEX, magnitude_jacobian
-from ..calibration.six_position import SIX_POSITIONS, six_position_covariance
+from ..calibration import (
+    SIX_POSITIONS,
+    CalibrationResult,
+    multi_position_covariance,
+    residual_error_model,
+    six_position_covariance,
+    turntable_covariance,
+)
 from ..sensor.catalog import PartSpec
 from ..sensor.from_part import sensor_from_part
 from ..sensor.model import SensorModel
@@ -298,21 +302,14 @@ class CalibrationPlan:
         floor = 1e-30
         warnings: tuple[str, ...] = ()
         if self.method == "multi-position":
-            theta0 = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0])
-            jac = magnitude_jacobian(theta0, accel)  # (P, 9)
-            var_r = np.maximum((accel**2) @ var, floor)  # |a| noise: u^T diag(var) u
-            cov9 = np.linalg.inv(jac.T @ (jac / var_r[:, None]))
-            idx = [0, 1, 2] + [3 + 3 * i + j for i, j in UPPER_INDEX]
-            cov = np.zeros((12, 12))
-            cov[np.ix_(idx, idx)] = cov9
+            cov = multi_position_covariance(accel, var)
         elif self.method == "six-position":
             # The estimator's own covariance from the noise of the six means (its drift
             # floor is the part's Allan deviation at the dwell, already in var).
             mean_cov = np.broadcast_to(np.diag(np.maximum(var, floor)), (6, 3, 3))
             cov = six_position_covariance(accel, mean_cov, gravity=1.0)
         else:
-            fit = fit_linear(accel, accel, gravity=1.0, noise_var_floor=np.maximum(var, floor))
-            cov, warnings = fit.covariance, fit.warnings
+            cov, warnings = turntable_covariance(accel, var, gravity=1.0)
         return CalibrationResult(
             bias=np.zeros(3),
             matrix=np.eye(3),
