@@ -30,8 +30,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
+from ._estimator import estimator_units
 from ._linear import UNEXCITED_VARIANCE_RATIO, fit_linear
-from .result import UNITS_IN, CalibrationResult, default_gravity, default_unit_out
+from .result import CalibrationResult
 from .static import StaticIntervals, detect_static
 
 __all__ = [
@@ -147,12 +148,10 @@ def calibrate_multi_position(
         ``residual_rms``: RMS of |a_cal| - g over the intervals (unit_out);
         ``n_intervals``: K.
     """
-    if unit not in UNITS_IN:
-        raise InputError(f"unit must be one of {', '.join(UNITS_IN)}, got {unit!r}")
+    units = estimator_units(unit, unit_out, gravity)
     if parameters not in MIN_INTERVALS:
         raise InputError(f"parameters must be 9 or 12, got {parameters}")
-    u_out = unit_out or default_unit_out(unit)
-    g = default_gravity(u_out) if gravity is None else float(gravity)
+    g = units.gravity
     k = len(intervals)
     need = MIN_INTERVALS[parameters]
     if k < need:
@@ -175,13 +174,10 @@ def calibrate_multi_position(
         floor = np.mean(intervals.variances / counts[:, None], axis=0)
         fit = fit_linear(means, ref, gravity=g, noise_var_floor=floor)
         cal = (means - fit.bias) @ fit.matrix.T
-        return CalibrationResult(
+        return units.result(
+            "multi-position",
             bias=fit.bias,
             matrix=fit.matrix,
-            unit_in=unit,
-            unit_out=u_out,
-            method="multi-position",
-            gravity=g,
             residual_rms=float(np.sqrt(np.mean((np.linalg.norm(cal, axis=1) - g) ** 2))),
             parameter_covariance=fit.covariance,
             n_samples=n_samples,
@@ -258,13 +254,10 @@ def calibrate_multi_position(
             "or a nonlinearity): the robust loss gave them less weight"
         )
     b, u = _unpack(theta)
-    return CalibrationResult(
+    return units.result(
+        "multi-position",
         bias=b,
         matrix=u,
-        unit_in=unit,
-        unit_out=u_out,
-        method="multi-position",
-        gravity=g,
         residual_rms=float(np.sqrt(np.mean(resid**2))),
         parameter_covariance=_embed_covariance(cov9),
         n_samples=n_samples,

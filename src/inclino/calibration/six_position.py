@@ -47,7 +47,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
-from .result import UNITS_IN, CalibrationResult, default_gravity, default_unit_out
+from ._estimator import estimator_units
+from .result import CalibrationResult, default_gravity
 from .static import detect_static
 
 __all__ = [
@@ -396,10 +397,8 @@ def calibrate_six_position(
         common-mode placement tilt of each pair (:func:`placement_tilt_deg`); a warning
         names a pair above :data:`PLACEMENT_TILT_WARN_DEG`.
     """
-    if unit not in UNITS_IN:
-        raise InputError(f"unit must be one of {', '.join(UNITS_IN)}, got {unit!r}")
-    u_out = unit_out or default_unit_out(unit)
-    g = default_gravity(u_out) if gravity is None else float(gravity)
+    units = estimator_units(unit, unit_out, gravity)
+    g = units.gravity
     if not (math.isfinite(drift_floor_g) and drift_floor_g >= 0):
         raise InputError(f"drift floor must be a finite number >= 0 g, got {drift_floor_g}")
     a = np.asarray(accel, dtype=np.float64)
@@ -418,7 +417,10 @@ def calibrate_six_position(
         sq += float(np.sum((np.linalg.norm((seg - bias) @ matrix.T, axis=1) - g) ** 2))
         n_tot += n
     cov = six_position_covariance(
-        means, np.array(mean_cov), gravity=g, drift_floor=drift_floor_g * default_gravity(u_out)
+        means,
+        np.array(mean_cov),
+        gravity=g,
+        drift_floor=drift_floor_g * default_gravity(units.unit_out),
     )
     tilt = placement_tilt_deg(means, matrix, bias, gravity=g)
     warnings: tuple[str, ...] = ()
@@ -431,13 +433,10 @@ def calibrate_six_position(
             "differential tilt of the same size, which M takes as misalignment: place the "
             "device against a square edge and calibrate again",
         )
-    return CalibrationResult(
+    return units.result(
+        "six-position",
         bias=bias,
         matrix=matrix,
-        unit_in=unit,
-        unit_out=u_out,
-        method="six-position",
-        gravity=g,
         residual_rms=float(np.sqrt(sq / n_tot)),
         parameter_covariance=cov,
         n_samples=n_tot,

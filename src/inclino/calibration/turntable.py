@@ -16,8 +16,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
 from ..tilt import gravity_body
+from ._estimator import estimator_units
 from ._linear import fit_linear, fit_linear_moments
-from .result import UNITS_IN, CalibrationResult, default_gravity, default_unit_out
+from .result import CalibrationResult
 
 __all__ = ["TurntableSums", "calibrate_turntable", "reference_accel", "turntable_covariance"]
 
@@ -126,11 +127,10 @@ class TurntableSums:
     def __init__(
         self, *, unit: str, unit_out: str | None = None, gravity: float | None = None
     ) -> None:
-        if unit not in UNITS_IN:
-            raise InputError(f"unit must be one of {', '.join(UNITS_IN)}, got {unit!r}")
+        self.units = estimator_units(unit, unit_out, gravity)
         self.unit = unit
-        self.unit_out = unit_out or default_unit_out(unit)
-        self.gravity = default_gravity(self.unit_out) if gravity is None else float(gravity)
+        self.unit_out = self.units.unit_out
+        self.gravity = self.units.gravity
         self.moments = np.zeros((7, 7))
         self.n = 0
         self._orientations: set[tuple[float, float]] = set()
@@ -164,13 +164,10 @@ class TurntableSums:
                 f"{n_orient}: record positions that point each axis up and down"
             )
         fit = fit_linear_moments(self.moments, self.n, gravity=self.gravity)
-        return CalibrationResult(
+        return self.units.result(
+            "turntable",
             bias=fit.bias,
             matrix=fit.matrix,
-            unit_in=self.unit,
-            unit_out=self.unit_out,
-            method="turntable",
-            gravity=self.gravity,
             residual_rms=fit.residual_rms,
             parameter_covariance=fit.covariance,
             n_samples=self.n,
