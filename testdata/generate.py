@@ -39,7 +39,7 @@ from mpmath import libmp
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "src"))
 
-from inclino.firmware.chain import FirmwareConfig, reference_blocks  # noqa: E402
+from inclino.firmware.blocks import FirmwareConfig, reference_blocks  # noqa: E402
 from inclino.firmware.frame import Frame, encode_ascii, encode_frame  # noqa: E402
 from inclino.firmware.header import FirmwareCalibration, firmware_calibration  # noqa: E402
 from inclino.tilt import tilt  # noqa: E402

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
-from inclino.firmware.chain import FirmwareCore, FirmwareNotBuilt, build_firmware
+from inclino.firmware.binding import FirmwareCore
+from inclino.firmware.build import FirmwareNotBuilt, build_firmware
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO_ROOT.parent / "shared" / "data"

@@ -6,11 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from inclino.firmware.chain import (
-    BlockMeanError,
-    FirmwareCore,
-    simulate_chain,
-)
+from inclino.firmware.binding import FirmwareCore
+from inclino.firmware.chain import BlockMeanError, simulate_chain
 from inclino.firmware.frame import decode_stream
 from inclino.firmware.header import FirmwareCalibration
 from inclino.flags import TiltFlag

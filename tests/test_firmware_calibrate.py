@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from inclino.cli.main import main
-from inclino.firmware.chain import FirmwareCore
+from inclino.firmware.binding import FirmwareCore
 from inclino.units import G_N_MPS2
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "imucal-ferraris"

@@ -12,11 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inclino.firmware.chain import (
-    FirmwareConfig,
-    FirmwareCore,
-    reference_blocks,
-)
+from inclino.firmware.binding import FirmwareCore
+from inclino.firmware.blocks import FirmwareConfig, reference_blocks
 from inclino.firmware.frame import Frame, decode_stream, encode_ascii, encode_frame
 from inclino.firmware.header import FirmwareCalibration, load_firmware_calibration
 

@@ -1,7 +1,7 @@
 """The emulated instrument: the firmware image booted on QEMU's mps2-an386 (Cortex-M4F).
 
 Its frames, decoded by inclino's decoder, are checked one by one against the Python chain
-(:func:`inclino.firmware.chain.reference_blocks`, float64) on exactly the counts built into the image
+(:func:`inclino.firmware.blocks.reference_blocks`, float64) on exactly the counts built into the image
 (``build/qemu/table.npz``): binary frames to the shared vectors' 1e-5 deg, ASCII frames to
 their printed resolution on top of it. The README's ``inclino live --command`` line runs
 under tmux: its view is saved as a test artefact (``build/test-artifacts/live-qemu-tmux.txt``)
@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inclino.firmware.chain import FirmwareConfig, reference_blocks
+from inclino.firmware.blocks import FirmwareConfig, reference_blocks
 from inclino.firmware.frame import decode_stream
 from inclino.firmware.header import FirmwareCalibration
 

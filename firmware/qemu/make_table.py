@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from inclino.firmware.chain import FirmwareConfig
+from inclino.firmware.blocks import FirmwareConfig
 from inclino.sensor import load_sensor
 from inclino.tilt import gravity_body
 

@@ -9,7 +9,7 @@ into :class:`LiveRecord` rows:
   block computation on them (:class:`HostTilt`: counts -> g, calibration a = M (a_raw - b),
   block mean, :func:`inclino.tilt.tilt` with its flags, and the live sigma
   sqrt(J Sigma J^T / N) from the block's sample covariance, as
-  :func:`inclino.firmware.chain.reference_blocks`; a one-sample block takes its sigma from a sensor
+  :func:`inclino.firmware.blocks.reference_blocks`; a one-sample block takes its sigma from a sensor
   model, ``propagate(..., method="linear")``, when one is given).
 
 :class:`LiveDecoder` does both on the same stream (a line that is not three numbers is
@@ -39,7 +39,7 @@ from ..errors import InputError
 from ..flags import TiltFlag
 from ..io.atomic import atomic_path, check_output
 from ..tilt import PitchFormula
-from .chain import FirmwareConfig, reference_blocks
+from .blocks import FirmwareConfig, reference_blocks
 from .frame import DecoderStats, Frame, FrameDecoder
 from .header import FirmwareCalibration
 
