@@ -19,7 +19,7 @@ from typing import Any, TextIO
 import click
 
 from ..errors import InputError
-from ..firmware.chain import FirmwareConfig
+from ..firmware.blocks import FirmwareConfig
 from ..firmware.header import FirmwareCalibration, load_firmware_calibration
 from ..firmware.live import (
     HostTilt,
