@@ -9,9 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inclino.noise.allan import overlapping_adev, simulate_noise
+from inclino.noise.allan import BIAS_INSTABILITY_FACTOR, overlapping_adev, simulate_noise
 from inclino.noise.characterize import (
-    BIAS_INSTABILITY_FACTOR,
     AllanModel,
     averaging_curve,
     averaging_time_for,

@@ -54,11 +54,16 @@ from ..calibration.static import detect_static, sliding_variance_magnitude
 from ..errors import InputError
 from ..io.jsonio import whole_count
 from ..tilt import PitchFormula, RollFormula, gravity_body, pitch_derivatives, roll_derivatives
-from .allan import AllanDeviation, TauSpec, chi2_interval, overlapping_adev
+from .allan import (
+    BIAS_INSTABILITY_FACTOR,
+    AllanDeviation,
+    TauSpec,
+    chi2_interval,
+    overlapping_adev,
+)
 
 __all__ = [
     "AXES",
-    "BIAS_INSTABILITY_FACTOR",
     "TERM_NAMES",
     "AllanModel",
     "AveragingCurve",
@@ -80,8 +85,6 @@ __all__ = [
     "StaticSegments",
 ]
 
-#: sqrt(2 ln 2 / pi): the Allan floor of flicker bias instability B is 0.664 B (IEEE 952 C.4).
-BIAS_INSTABILITY_FACTOR: float = math.sqrt(2.0 * math.log(2.0) / math.pi)
 AXES: tuple[str, str, str] = ("x", "y", "z")
 #: The terms in model order: white (slope -1/2), flicker (flat), random walk (slope +1/2).
 TERM_NAMES: tuple[str, str, str] = ("noise_density", "bias_instability", "random_walk")

@@ -44,8 +44,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..noise.allan import BIAS_INSTABILITY_FACTOR
 from .catalog import Figure, PartSpec
-from .model import BIAS_INSTABILITY_FACTOR, AdcChain, SensorModel
+from .model import AdcChain, SensorModel
 
 __all__ = [
     "DEFAULT_ADC_BITS",

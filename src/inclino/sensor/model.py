@@ -43,12 +43,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..noise.allan import BIAS_INSTABILITY_FACTOR
 from ..random import RngLike, as_generator
 from .quantization import Quantizer
 
 __all__ = [
     "AdcChain",
-    "BIAS_INSTABILITY_FACTOR",
     "SensorModel",
     "SensorReading",
     "TERMS",
@@ -57,8 +57,6 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-#: Allan-deviation floor of flicker bias instability B: sigma_min = 0.664 B (IEEE 952, C.4).
-BIAS_INSTABILITY_FACTOR: float = math.sqrt(2.0 * math.log(2.0) / math.pi)
 
 #: The model's error terms, each the set of fields it lives in (``only``/``without``).
 TERM_FIELDS: dict[str, tuple[str, ...]] = {
