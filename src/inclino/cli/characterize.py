@@ -18,6 +18,7 @@ import numpy as np
 from ..errors import InputError
 from ..io.atomic import atomic_folder, check_output_folder, write_text_atomic
 from ..io.jsonio import json_safe
+from ..noise.allan import BIAS_INSTABILITY_FACTOR
 from ..noise.characterize import (
     MIN_STATIC_S,
     MIN_STATIC_SAMPLES,
@@ -498,7 +499,7 @@ def command(
         line = (
             f"{a.axis}: one sample {a.sample_std_g * UG_PER_G:.4g} µg; curve minimum "
             f"{a.adev_min_g * UG_PER_G:.4g} µg at {a.tau_at_min_s:.3g} s (/0.664 = "
-            f"{a.adev_min_g / 0.664 * UG_PER_G:.4g} µg); fit from tau {a.fit_tau_range_s[0]:.3g} s"
+            f"{a.adev_min_g / BIAS_INSTABILITY_FACTOR * UG_PER_G:.4g} µg); fit from tau {a.fit_tau_range_s[0]:.3g} s"
         )
         if a.temperature is not None:
             line += (
