@@ -115,7 +115,7 @@ def allan_minimum() -> None:
     for 8 h: the predicted sigma and the observed scatter against the averaging time."""
     from inclino.angles import tilt_recording
     from inclino.noise.allan import simulate_noise
-    from inclino.noise.characterize import AllanModel, averaging_curve
+    from inclino.noise.averaging import AllanModel, averaging_curve
     from inclino.sensor import SensorModel
 
     rate, nd, b, k = 10.0, 100e-6, 10e-6, 5e-6

@@ -25,7 +25,7 @@ from inclino.design.propagation import propagate
 from inclino.errors import InputError
 from inclino.io.recording import Recording, iter_recording, read_recording, sample_rate_hz
 from inclino.noise.allan import simulate_noise
-from inclino.noise.characterize import AllanModel, averaging_curve
+from inclino.noise.averaging import AllanModel, averaging_curve
 from inclino.sensor import SensorModel
 from inclino.tilt import gravity_body
 

@@ -10,14 +10,9 @@ import numpy as np
 import pytest
 
 from inclino.noise.allan import BIAS_INSTABILITY_FACTOR, overlapping_adev, simulate_noise
-from inclino.noise.characterize import (
-    AllanModel,
-    averaging_curve,
-    averaging_time_for,
-    characterize,
-    filter_onset_tau_s,
-    fit_noise_terms,
-)
+from inclino.noise.averaging import AllanModel, averaging_curve, averaging_time_for
+from inclino.noise.characterize import characterize
+from inclino.noise.fit import filter_onset_tau_s, fit_noise_terms
 from inclino.units import deg_to_rad
 
 RATE_HZ = 100.0

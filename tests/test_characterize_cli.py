@@ -355,7 +355,7 @@ def test_a_moving_recording_is_refused(
 
 
 def test_still_then_turning_keeps_only_the_still_start(tmp_path: Path) -> None:
-    from inclino.noise.characterize import find_static_segments
+    from inclino.noise.segments import find_static_segments
 
     csv = _turning(tmp_path, 5.0, still_s=20.0)
     data = np.loadtxt(csv, delimiter=",", comments="#", skiprows=2)

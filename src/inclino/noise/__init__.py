@@ -2,8 +2,13 @@
 
 - ``allan.py``: the overlapping Allan deviation with its confidence intervals, and noise
   simulation (white, flicker, random walk).
-- ``characterize.py``: the Allan model fit (noise density, bias instability, random walk),
-  the sensor model it gives and the averaging time it calls for.
+- ``characterize.py``: :func:`~inclino.noise.characterize.characterize`, the public entry
+  (a static recording's three axes characterised), and its result.
+- ``fit.py``: the three-term Allan model (noise density, bias instability, random walk)
+  fitted to one axis, each term with its confidence interval.
+- ``segments.py``: the static segments of a recording that the characterisation may use.
+- ``model.py``: the sensor model the fitted terms give.
+- ``averaging.py``: tilt error against averaging time, and the time that meets a target.
 - ``figure.py``: the characterisation figure.
 
 May import the foundation, ``inclino.io``, ``inclino.tilt``, ``inclino.sensor`` and

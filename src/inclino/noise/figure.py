@@ -15,7 +15,8 @@ import numpy as np
 
 from ..io.atomic import atomic_path
 from ..units import UG_PER_G, rad_to_deg
-from .characterize import AveragingCurve, AveragingTarget, Characterization
+from .averaging import AveragingCurve, AveragingTarget
+from .characterize import Characterization
 
 __all__ = ["adev_figure", "save_adev_figure"]
 
