@@ -58,7 +58,7 @@ from .errors import InputError
 from .flags import TiltFlag
 from .io.recording import Recording, SkipReport, iter_recording, sample_rate_hz
 from .noise.allan import BIAS_INSTABILITY_FACTOR
-from .noise.characterize import AllanModel
+from .noise.averaging import AllanModel
 from .sensor.model import SensorModel
 from .tilt import PitchFormula, pitch_derivatives, roll_derivatives, tilt, wrap_angle
 from .units import G_N_MPS2
