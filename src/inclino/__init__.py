@@ -39,13 +39,8 @@ from .io.recording import (
     write_recording,
 )
 from .noise.allan import AllanDeviation, overlapping_adev, simulate_noise
-from .noise.characterize import (
-    AllanModel,
-    Characterization,
-    averaging_curve,
-    averaging_time_for,
-    characterize,
-)
+from .noise.averaging import AllanModel, averaging_curve, averaging_time_for
+from .noise.characterize import Characterization, characterize
 from .sensor import SensorModel, load_sensor, save_sensor, sensor_from_part
 from .sensor.catalog import Catalog, Figure, PartSpec, load_catalog
 from .sensor.error_source import PAPER_BIAS_G, PAPER_NOISE_G, AccelErrorSource, GaussianAccelError
