@@ -19,17 +19,9 @@ from ..errors import InputError
 from ..io.atomic import atomic_folder, check_output_folder, write_text_atomic
 from ..io.jsonio import json_safe
 from ..noise.allan import BIAS_INSTABILITY_FACTOR
-from ..noise.characterize import (
-    MIN_STATIC_S,
-    MIN_STATIC_SAMPLES,
-    AllanModel,
-    Characterization,
-    StaticSegments,
-    averaging_curve,
-    averaging_time_for,
-    characterize,
-    find_static_segments,
-)
+from ..noise.averaging import AllanModel, averaging_curve, averaging_time_for
+from ..noise.characterize import Characterization, characterize
+from ..noise.segments import MIN_STATIC_S, MIN_STATIC_SAMPLES, StaticSegments, find_static_segments
 from ..units import UG_PER_G, deg_to_rad, rad_to_deg
 from ._options import emit_json, force_option, format_table, relocated, time_backwards_note
 
@@ -77,7 +69,7 @@ def read_static_segments(
 
     ``sections`` is a JSON file ``{"name": {"start": i, "end": j}, ...}`` of sample
     indices (end exclusive); ``use`` a comma-separated subset of its names. Without it, the
-    static segments are found (:func:`inclino.noise.characterize.find_static_segments`), none
+    static segments are found (:func:`inclino.noise.segments.find_static_segments`), none
     shorter than ``min_static_s``; given sections are taken as static, their runs of fewer
     than MIN_STATIC_SAMPLES samples left out. No segment left is an error.
     """
