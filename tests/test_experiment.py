@@ -100,9 +100,9 @@ def test_table_accuracy_spreads_the_position_means(tmp_path: Path) -> None:
     analysis = analyze_recording(out)
     k = len(proto)
     np.testing.assert_allclose(
-        analysis.stats.pitch_error_mean, run.true_pitch_rad - proto.pitch_rad, atol=1e-12
+        analysis.stats.pitch_error_mean_rad, run.true_pitch_rad - proto.pitch_rad, atol=1e-12
     )
-    spread = np.rad2deg(np.std(analysis.stats.pitch_error_mean, ddof=1))
+    spread = np.rad2deg(np.std(analysis.stats.pitch_error_mean_rad, ddof=1))
     # sample std of k normals: relative SE 1 / sqrt(2 (k - 1)); 4 SE
     assert abs(spread / tau_deg - 1) < 4 / math.sqrt(2 * (k - 1))
     assert analysis.metadata["table_accuracy_deg"] == repr(tau_deg)
@@ -132,14 +132,14 @@ def test_hand_written_recording_has_known_answers(tmp_path: Path) -> None:
     assert s.position.tolist() == [0, 1]
     assert s.n.tolist() == [3, 2]
     d = math.atan(0.01)
-    np.testing.assert_allclose(s.pitch_error_mean, [0.0, 0.0], atol=1e-15)
-    np.testing.assert_allclose(s.pitch_error_std, [d, 0.0], rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(s.roll_error_mean, [0.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(s.pitch_error_mean_rad, [0.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(s.pitch_error_std_rad, [d, 0.0], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(s.roll_error_mean_rad, [0.0, 0.0], atol=1e-15)
     half = sps.t.ppf(0.975, 2) * d / math.sqrt(3)  # Student, n = 3
-    np.testing.assert_allclose(s.pitch_mean_ci[0], [-half, half], rtol=1e-12)
+    np.testing.assert_allclose(s.pitch_mean_ci_rad[0], [-half, half], rtol=1e-12)
     lo = d * math.sqrt(2 / sps.chi2.ppf(0.975, 2))
     hi = d * math.sqrt(2 / sps.chi2.ppf(0.025, 2))
-    np.testing.assert_allclose(s.pitch_std_ci[0], [lo, hi], rtol=1e-12)
+    np.testing.assert_allclose(s.pitch_std_ci_rad[0], [lo, hi], rtol=1e-12)
     np.testing.assert_allclose(s.accel_mean_g[1], [-0.5, math.sqrt(3) / 2, 0.0], atol=1e-15)
     assert a.skipped.counts == {"non_numeric": 1, "too_few_samples": 1, "ref_mismatch": 1}
     assert a.skipped.first["non_numeric"] == "line 8, column ay: 'oops'"
@@ -172,10 +172,10 @@ def test_streaming_gives_the_same_statistics(tmp_path: Path) -> None:
     small, _, _ = position_stats(iter_recording(out, chunk_rows=13, columns=EXPERIMENT_COLUMNS))
     big, _, _ = position_stats(iter_recording(out, columns=EXPERIMENT_COLUMNS))
     for name in (
-        "pitch_error_mean",
-        "pitch_error_std",
-        "roll_error_mean",
-        "roll_error_std",
+        "pitch_error_mean_rad",
+        "pitch_error_std_rad",
+        "roll_error_mean_rad",
+        "roll_error_std_rad",
         "accel_mean_g",
         "accel_cov_g2",
     ):
@@ -243,7 +243,7 @@ def test_counts_recording_is_analysed_in_g(tmp_path: Path) -> None:
     lines += ["2,-90,0,3000,2000,2000"] * 2  # roll unobservable: skipped, and said so
     p.write_text("\n".join(lines) + "\n")
     a = analyze_recording(p)
-    np.testing.assert_allclose(a.stats.pitch_error_mean, [0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(a.stats.pitch_error_mean_rad, [0.0, 0.0], atol=1e-12)
     assert a.skipped.counts == {"angle_undefined": 2}
     assert a.skipped.first["angle_undefined"].startswith("line 9: flags")
 
@@ -301,13 +301,13 @@ def test_interleaved_positions_match_a_direct_computation(tmp_path: Path) -> Non
     er = wrap_angle(t.roll - np.deg2rad(ref_r[pos]))
     for j in range(k):
         m = pos == j
-        np.testing.assert_allclose(s.pitch_error_mean[j], ep[m].mean(), rtol=1e-10)
-        np.testing.assert_allclose(s.pitch_error_std[j], ep[m].std(ddof=1), rtol=1e-9)
-        np.testing.assert_allclose(s.roll_error_mean[j], er[m].mean(), rtol=1e-10)
-        np.testing.assert_allclose(s.roll_error_std[j], er[m].std(ddof=1), rtol=1e-9)
+        np.testing.assert_allclose(s.pitch_error_mean_rad[j], ep[m].mean(), rtol=1e-10)
+        np.testing.assert_allclose(s.pitch_error_std_rad[j], ep[m].std(ddof=1), rtol=1e-9)
+        np.testing.assert_allclose(s.roll_error_mean_rad[j], er[m].mean(), rtol=1e-10)
+        np.testing.assert_allclose(s.roll_error_std_rad[j], er[m].std(ddof=1), rtol=1e-9)
         np.testing.assert_allclose(s.accel_cov_g2[j], np.cov(a[m].T), rtol=1e-9)
         np.testing.assert_allclose(
-            s.pitch_roll_cov[j], np.cov(ep[m], er[m])[0, 1], rtol=1e-8, atol=1e-15
+            s.pitch_roll_cov_rad2[j], np.cov(ep[m], er[m])[0, 1], rtol=1e-8, atol=1e-15
         )
 
 
@@ -327,10 +327,10 @@ def test_confidence_intervals_cover_at_their_level(tmp_path: Path) -> None:
     s, pred = a.stats, a.comparison.predicted  # type: ignore[union-attr]
     tol = 4 * math.sqrt(0.95 * 0.05 / k)
     for ci, truth in (
-        (s.pitch_mean_ci, pred.pitch_mean),
-        (s.roll_mean_ci, pred.roll_mean),
-        (s.pitch_std_ci, pred.pitch_std),
-        (s.roll_std_ci, pred.roll_std),
+        (s.pitch_mean_ci_rad, pred.pitch_mean),
+        (s.roll_mean_ci_rad, pred.roll_mean),
+        (s.pitch_std_ci_rad, pred.pitch_std),
+        (s.roll_std_ci_rad, pred.roll_std),
     ):
         covered = np.mean((ci[:, 0] <= truth) & (truth <= ci[:, 1]))
         assert abs(covered - 0.95) < tol, covered

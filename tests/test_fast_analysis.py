@@ -74,12 +74,12 @@ def _check(stats: object, ref: dict[str, np.ndarray]) -> None:
     np.testing.assert_array_equal(s.n, ref["n"])  # type: ignore[attr-defined]
     # the errors are about 1e-2 rad, their scatter 2e-3: sums of a few thousand rows round
     # at 1e-16 of the sum, far below these tolerances
-    for got, want in (("pitch_error_mean", "pm"), ("roll_error_mean", "rm")):
+    for got, want in (("pitch_error_mean_rad", "pm"), ("roll_error_mean_rad", "rm")):
         np.testing.assert_allclose(getattr(s, got), ref[want], rtol=0, atol=1e-13)
     for got, want in (
-        ("pitch_error_std", "ps"),
-        ("roll_error_std", "rs"),
-        ("pitch_roll_cov", "cov"),
+        ("pitch_error_std_rad", "ps"),
+        ("roll_error_std_rad", "rs"),
+        ("pitch_roll_cov_rad2", "cov"),
         ("accel_mean_g", "am"),
         ("accel_cov_g2", "ac"),
     ):

@@ -81,9 +81,10 @@ class PositionStats:
     position : ndarray of int64, (k,)
     ref_pitch_rad, ref_roll_rad : ndarray, (k,), rad
     n : ndarray of int64, (k,)
-    pitch_error_mean, pitch_error_std, roll_error_mean, roll_error_std : ndarray, (k,), rad
-    pitch_roll_cov : ndarray, (k,), rad^2
-    pitch_mean_ci, pitch_std_ci, roll_mean_ci, roll_std_ci : ndarray, (k, 2), rad
+    pitch_error_mean_rad, pitch_error_std_rad : ndarray, (k,), rad
+    roll_error_mean_rad, roll_error_std_rad : ndarray, (k,), rad
+    pitch_roll_cov_rad2 : ndarray, (k,), rad^2
+    pitch_mean_ci_rad, pitch_std_ci_rad, roll_mean_ci_rad, roll_std_ci_rad : ndarray, (k, 2), rad
         Confidence intervals at ``confidence``.
     accel_mean_g : ndarray, (k, 3), g_n
     accel_cov_g2 : ndarray, (k, 3, 3), g_n^2
@@ -94,15 +95,15 @@ class PositionStats:
     ref_pitch_rad: Array
     ref_roll_rad: Array
     n: NDArray[np.int64]
-    pitch_error_mean: Array
-    pitch_error_std: Array
-    roll_error_mean: Array
-    roll_error_std: Array
-    pitch_roll_cov: Array
-    pitch_mean_ci: Array
-    pitch_std_ci: Array
-    roll_mean_ci: Array
-    roll_std_ci: Array
+    pitch_error_mean_rad: Array
+    pitch_error_std_rad: Array
+    roll_error_mean_rad: Array
+    roll_error_std_rad: Array
+    pitch_roll_cov_rad2: Array
+    pitch_mean_ci_rad: Array
+    pitch_std_ci_rad: Array
+    roll_mean_ci_rad: Array
+    roll_std_ci_rad: Array
     accel_mean_g: Array
     accel_cov_g2: Array
     confidence: float = DEFAULT_CONFIDENCE
@@ -210,14 +211,14 @@ class ExperimentAnalysis:
                 "ref_pitch_deg": float(d(s.ref_pitch_rad[i])),
                 "ref_roll_deg": float(d(s.ref_roll_rad[i])),
                 "n": int(s.n[i]),
-                "pitch_error_mean_deg": float(d(s.pitch_error_mean[i])),
-                "pitch_error_std_deg": float(d(s.pitch_error_std[i])),
-                "roll_error_mean_deg": float(d(s.roll_error_mean[i])),
-                "roll_error_std_deg": float(d(s.roll_error_std[i])),
-                "pitch_error_mean_ci_deg": [float(x) for x in d(s.pitch_mean_ci[i])],
-                "pitch_error_std_ci_deg": [float(x) for x in d(s.pitch_std_ci[i])],
-                "roll_error_mean_ci_deg": [float(x) for x in d(s.roll_mean_ci[i])],
-                "roll_error_std_ci_deg": [float(x) for x in d(s.roll_std_ci[i])],
+                "pitch_error_mean_deg": float(d(s.pitch_error_mean_rad[i])),
+                "pitch_error_std_deg": float(d(s.pitch_error_std_rad[i])),
+                "roll_error_mean_deg": float(d(s.roll_error_mean_rad[i])),
+                "roll_error_std_deg": float(d(s.roll_error_std_rad[i])),
+                "pitch_error_mean_ci_deg": [float(x) for x in d(s.pitch_mean_ci_rad[i])],
+                "pitch_error_std_ci_deg": [float(x) for x in d(s.pitch_std_ci_rad[i])],
+                "roll_error_mean_ci_deg": [float(x) for x in d(s.roll_mean_ci_rad[i])],
+                "roll_error_std_ci_deg": [float(x) for x in d(s.roll_std_ci_rad[i])],
             }
             if c is not None:
                 p = c.predicted
@@ -448,6 +449,172 @@ def _ci_std(std: Array, n: Array, confidence: float) -> Array:
     return np.stack([lo, hi], axis=-1)
 
 
+@dataclass(frozen=True)
+class _PositionSums:
+    """The accumulated sums of k positions, sorted by position, one named array each.
+
+    Shifted by the first reading of each position (x - shift, as in :class:`_Accumulator`):
+    ``n`` the count; ``s_p, s_pp`` the sum of dp and dp^2 (pitch error); ``s_r, s_rr`` of dr
+    and dr^2 (roll error, wrapped); ``s_pr`` of dp dr; ``s_a`` (k, 3) of da and ``s_aa``
+    (k, 6) of da_i da_j over the upper triangle (i <= j, ``np.triu_indices(3)`` order);
+    ``shift`` (k, 5): pitch error, roll error (rad), acceleration (3, g_n);
+    ``ref_deg`` (k, 2): the reference pitch and roll.
+    """
+
+    position: NDArray[np.int64]
+    n: NDArray[np.int64]
+    s_p: Array
+    s_pp: Array
+    s_r: Array
+    s_rr: Array
+    s_pr: Array
+    s_a: Array
+    s_aa: Array
+    shift: Array
+    ref_deg: Array
+
+    @classmethod
+    def of(cls, acc: _Accumulator) -> _PositionSums:
+        """The sums of ``acc`` (columns in :attr:`_Accumulator.PAIRS` order), by position."""
+        k = len(acc.ref)
+        position = np.fromiter(acc.index.keys(), dtype=np.int64, count=k)
+        order = np.argsort(position)
+        sums = acc.sums()[order] if k else np.zeros((0, 15))
+        return cls(
+            position=position[order],
+            n=sums[:, 0].astype(np.int64),
+            s_p=sums[:, 1],
+            s_pp=sums[:, 2],
+            s_r=sums[:, 3],
+            s_rr=sums[:, 4],
+            s_pr=sums[:, 5],
+            s_a=sums[:, 6:9],
+            s_aa=sums[:, 9:15],
+            shift=np.asarray(acc.shift).reshape(-1, 5)[order] if k else np.zeros((0, 5)),
+            ref_deg=np.asarray(acc.ref).reshape(-1, 2)[order] if k else np.zeros((0, 2)),
+        )
+
+    def select(self, mask: NDArray[np.bool_]) -> _PositionSums:
+        """The positions where ``mask`` is True."""
+        return _PositionSums(**{k: v[mask] for k, v in self.__dict__.items()})
+
+
+def _chunk_errors(
+    chunk: Recording,
+    pitch_formula: PitchFormula,
+    roll_formula: RollFormula,
+    tilt_out: TiltResult | None,
+) -> tuple[Array, Array, Array, TiltResult, TiltResult]:
+    """A chunk's readings (g_n), pitch and roll errors (rad; roll wrapped), its tilt result
+    and the output buffer of tilt (reused chunk after chunk, grown when a chunk is longer).
+    """
+    if chunk.unit == "g":  # read only: no copy needed
+        a = np.ascontiguousarray(chunk.accel, dtype=np.float64)
+    else:
+        a = chunk.accel_g()
+    m = a.shape[0]
+    if tilt_out is None or tilt_out.pitch.size < m:
+        tilt_out = TiltResult(np.empty(m), np.empty(m), np.empty(m, dtype=np.uint8))
+    # one thread: on a chunk of 64 k samples, starting threads costs more than it saves
+    res = tilt(
+        a,
+        pitch_formula=pitch_formula,
+        roll_formula=roll_formula,
+        workers=1,
+        out=TiltResult(tilt_out.pitch[:m], tilt_out.roll[:m], tilt_out.flags[:m]),
+    )
+    assert chunk.ref_pitch_deg is not None and chunk.ref_roll_deg is not None
+    err_p = np.asarray(res.pitch - np.deg2rad(chunk.ref_pitch_deg), dtype=np.float64)
+    err_r = wrap_angle(res.roll - np.deg2rad(chunk.ref_roll_deg))
+    return a, err_p, err_r, res, tilt_out
+
+
+def _add_chunk(
+    acc: _Accumulator,
+    chunk: Recording,
+    a: Array,
+    err_p: Array,
+    err_r: Array,
+    flags: NDArray[np.uint8],
+    own: dict[str, tuple[int, str | None]],
+) -> None:
+    """Add a chunk's rows to the sums; rows whose angle is undefined are counted in ``own``."""
+    assert chunk.position is not None and chunk.ref_pitch_deg is not None
+    assert chunk.ref_roll_deg is not None
+    kind = "row" if chunk.source.lower().endswith((".parquet", ".pq")) else "line"
+    # a sum of angles is finite when every one is (no overflow): the mask only if not
+    if math.isfinite(float(err_p.sum()) + float(err_r.sum())):
+        acc.add(
+            chunk.position,
+            chunk.ref_pitch_deg,
+            chunk.ref_roll_deg,
+            err_p,
+            err_r,
+            a,
+            own,
+            chunk.row,
+            kind,
+        )
+        return
+    ok = np.isfinite(err_p) & np.isfinite(err_r)
+    i = int(np.argmax(~ok))
+    count, where = own.get("angle_undefined", (0, None))
+    own["angle_undefined"] = (
+        count + int((~ok).sum()),
+        where or f"{kind} {int(chunk.row[i])}: flags {int(flags[i])}",
+    )
+    acc.add(
+        chunk.position[ok],
+        chunk.ref_pitch_deg[ok],
+        chunk.ref_roll_deg[ok],
+        err_p[ok],
+        err_r[ok],
+        a[ok],
+        own,
+        chunk.row[ok],
+        kind,
+    )
+
+
+def _stats_of_sums(sums: _PositionSums, confidence: float) -> PositionStats:
+    """Means, standard deviations (n - 1), covariances and intervals from the shifted sums:
+    mean = shift + s_x / n, var = (s_xx - n mean_s^2) / (n - 1), mean_s = s_x / n."""
+    nf = sums.n.astype(np.float64)
+    dof = nf - 1
+    iu = _Accumulator._IU
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mp, mr = sums.s_p / nf, sums.s_r / nf
+        var_p = np.clip((sums.s_pp - nf * mp * mp) / dof, 0, None)
+        var_r = np.clip((sums.s_rr - nf * mr * mr) / dof, 0, None)
+        cov_pr = (sums.s_pr - nf * mp * mr) / dof
+        ma = sums.s_a / nf[:, None]
+        cov_a = np.zeros((len(nf), 3, 3))
+        upper = (sums.s_aa - nf[:, None] * (ma[:, iu[0]] * ma[:, iu[1]])) / dof[:, None]
+        cov_a[:, iu[0], iu[1]] = upper
+        cov_a[:, iu[1], iu[0]] = upper
+    pitch_mean = mp + sums.shift[:, 0]
+    roll_mean = wrap_angle(mr + sums.shift[:, 1])
+    sp, sr = np.sqrt(var_p), np.sqrt(var_r)
+    return PositionStats(
+        position=sums.position,
+        ref_pitch_rad=np.deg2rad(sums.ref_deg[:, 0]),
+        ref_roll_rad=np.deg2rad(sums.ref_deg[:, 1]),
+        n=sums.n,
+        pitch_error_mean_rad=pitch_mean,
+        pitch_error_std_rad=sp,
+        roll_error_mean_rad=roll_mean,
+        roll_error_std_rad=sr,
+        pitch_roll_cov_rad2=cov_pr,
+        pitch_mean_ci_rad=_ci_mean(pitch_mean, sp, nf, confidence),
+        pitch_std_ci_rad=_ci_std(sp, nf, confidence),
+        roll_mean_ci_rad=_ci_mean(roll_mean, sr, nf, confidence),
+        roll_std_ci_rad=_ci_std(sr, nf, confidence),
+        accel_mean_g=ma + sums.shift[:, 2:],
+        accel_cov_g2=cov_a,
+        confidence=confidence,
+    )
+
+
 def position_stats(
     chunks: Any,
     *,
@@ -469,8 +636,7 @@ def position_stats(
     reader_skips = SkipReport()
     own: dict[str, tuple[int, str | None]] = {}
     first_chunk: Recording | None = None
-    buf: TiltResult | None = None  # tilt's outputs, reused chunk after chunk
-    ref_buf = np.empty((2, 0))  # the reference angles (rad), then the errors
+    tilt_out: TiltResult | None = None
     for chunk in chunks:
         if first_chunk is None:
             first_chunk = chunk
@@ -481,114 +647,19 @@ def position_stats(
             raise InputError(
                 f"{chunk.source}: the analysis needs columns {', '.join(EXPERIMENT_COLUMNS)}"
             )
-        assert chunk.position is not None and chunk.ref_pitch_deg is not None
-        assert chunk.ref_roll_deg is not None
-        kind = "row" if chunk.source.lower().endswith((".parquet", ".pq")) else "line"
-        if chunk.unit == "g":  # read only: no copy needed
-            a = np.ascontiguousarray(chunk.accel, dtype=np.float64)
-        else:
-            a = chunk.accel_g()
-        m = a.shape[0]
-        if buf is None or buf.pitch.size < m:
-            buf = TiltResult(np.empty(m), np.empty(m), np.empty(m, dtype=np.uint8))
-            ref_buf = np.empty((2, m))
-        # one thread: on a chunk of 64 k samples, starting threads costs more than it saves
-        res = tilt(
-            a,
-            pitch_formula=pitch_formula,
-            roll_formula=roll_formula,
-            workers=1,
-            out=TiltResult(buf.pitch[:m], buf.roll[:m], buf.flags[:m]),
-        )
-        ref_p = np.deg2rad(chunk.ref_pitch_deg, out=ref_buf[0, :m])
-        ref_r = np.deg2rad(chunk.ref_roll_deg, out=ref_buf[1, :m])
-        err_p = np.subtract(res.pitch, ref_p, out=ref_p)
-        np.subtract(res.roll, ref_r, out=ref_r)
-        err_r = wrap_angle(ref_r)
-        # a sum of angles is finite when every one is (no overflow): the mask only if not
-        if math.isfinite(float(err_p.sum()) + float(err_r.sum())):
-            acc.add(
-                chunk.position,
-                chunk.ref_pitch_deg,
-                chunk.ref_roll_deg,
-                err_p,
-                err_r,
-                a,
-                own,
-                chunk.row,
-                kind,
-            )
-            continue
-        ok = np.isfinite(err_p) & np.isfinite(err_r)
-        i = int(np.argmax(~ok))
-        count, where = own.get("angle_undefined", (0, None))
-        own["angle_undefined"] = (
-            count + int((~ok).sum()),
-            where or f"{kind} {int(chunk.row[i])}: flags {int(res.flags[i])}",
-        )
-        acc.add(
-            chunk.position[ok],
-            chunk.ref_pitch_deg[ok],
-            chunk.ref_roll_deg[ok],
-            err_p[ok],
-            err_r[ok],
-            a[ok],
-            own,
-            chunk.row[ok],
-            kind,
-        )
+        a, err_p, err_r, res, tilt_out = _chunk_errors(chunk, pitch_formula, roll_formula, tilt_out)
+        _add_chunk(acc, chunk, a, err_p, err_r, res.flags, own)
 
-    k = len(acc.ref)
-    pos = np.fromiter(acc.index.keys(), dtype=np.int64, count=k)
-    order = np.argsort(pos)
-    sums = acc.sums()[order] if k else np.zeros((0, 15))
-    shift = np.asarray(acc.shift).reshape(-1, 5)[order] if k else np.zeros((0, 5))
-    refs = np.asarray(acc.ref).reshape(-1, 2)[order] if k else np.zeros((0, 2))
-    pos = pos[order]
-    n = sums[:, 0].astype(np.int64)
-    few = n < min_samples
+    sums = _PositionSums.of(acc)
+    few = sums.n < min_samples
     if few.any():
         i = int(np.argmax(few))
         own["too_few_samples"] = (
-            int(n[few].sum()),
-            f"position {int(pos[i])} has {int(n[i])} sample(s), fewer than {min_samples}",
+            int(sums.n[few].sum()),
+            f"position {int(sums.position[i])} has {int(sums.n[i])} sample(s), fewer than "
+            f"{min_samples}",
         )
-    keep = ~few
-    sums, shift, refs, pos, n = sums[keep], shift[keep], refs[keep], pos[keep], n[keep]
-    nf = n.astype(np.float64)
-    dof = nf - 1
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mp, mr = sums[:, 1] / nf, sums[:, 3] / nf
-        var_p = np.clip((sums[:, 2] - nf * mp * mp) / dof, 0, None)
-        var_r = np.clip((sums[:, 4] - nf * mr * mr) / dof, 0, None)
-        cov_pr = (sums[:, 5] - nf * mp * mr) / dof
-        ma = sums[:, 6:9] / nf[:, None]
-        cov_a = np.zeros((len(n), 3, 3))
-        iu = _Accumulator._IU
-        upper = (sums[:, 9:15] - nf[:, None] * (ma[:, iu[0]] * ma[:, iu[1]])) / dof[:, None]
-        cov_a[:, iu[0], iu[1]] = upper
-        cov_a[:, iu[1], iu[0]] = upper
-    pitch_mean = mp + shift[:, 0]
-    roll_mean = wrap_angle(mr + shift[:, 1])
-    sp, sr = np.sqrt(var_p), np.sqrt(var_r)
-    stats = PositionStats(
-        position=pos,
-        ref_pitch_rad=np.deg2rad(refs[:, 0]),
-        ref_roll_rad=np.deg2rad(refs[:, 1]),
-        n=n,
-        pitch_error_mean=pitch_mean,
-        pitch_error_std=sp,
-        roll_error_mean=roll_mean,
-        roll_error_std=sr,
-        pitch_roll_cov=cov_pr,
-        pitch_mean_ci=_ci_mean(pitch_mean, sp, nf, confidence),
-        pitch_std_ci=_ci_std(sp, nf, confidence),
-        roll_mean_ci=_ci_mean(roll_mean, sr, nf, confidence),
-        roll_std_ci=_ci_std(sr, nf, confidence),
-        accel_mean_g=ma + shift[:, 2:],
-        accel_cov_g2=cov_a,
-        confidence=confidence,
-    )
+    stats = _stats_of_sums(sums.select(~few), confidence)
     skips = reader_skips.merge(
         SkipReport(
             counts={k: v[0] for k, v in own.items()},
@@ -621,14 +692,14 @@ def compare_with_model(
     n = stats.n.astype(np.float64)
     tau2 = table_accuracy_rad**2
     with np.errstate(invalid="ignore", divide="ignore"):
-        zp = (stats.pitch_error_mean - pred.pitch_mean) / np.sqrt(pred.pitch_std**2 / n + tau2)
-        zr = wrap_angle(stats.roll_error_mean - pred.roll_mean) / np.sqrt(
+        zp = (stats.pitch_error_mean_rad - pred.pitch_mean) / np.sqrt(pred.pitch_std**2 / n + tau2)
+        zr = wrap_angle(stats.roll_error_mean_rad - pred.roll_mean) / np.sqrt(
             pred.roll_std**2 / n + tau2
         )
         pmp = 2 * sps.norm.sf(np.abs(zp))
         pmr = 2 * sps.norm.sf(np.abs(zr))
-        xp = (n - 1) * stats.pitch_error_std**2 / pred.pitch_std**2
-        xr = (n - 1) * stats.roll_error_std**2 / pred.roll_std**2
+        xp = (n - 1) * stats.pitch_error_std_rad**2 / pred.pitch_std**2
+        xr = (n - 1) * stats.roll_error_std_rad**2 / pred.roll_std**2
         psp = 2 * np.minimum(sps.chi2.cdf(xp, n - 1), sps.chi2.sf(xp, n - 1))
         psr = 2 * np.minimum(sps.chi2.cdf(xr, n - 1), sps.chi2.sf(xr, n - 1))
     ps = np.stack([pmp, pmr, psp, psr])

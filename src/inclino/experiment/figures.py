@@ -121,16 +121,16 @@ def experiment_figures(analysis: ExperimentAnalysis) -> list[ExperimentFigure]:
                         "mean",
                         sweep,
                         pitch,
-                        s.pitch_error_mean,
-                        s.pitch_mean_ci,
+                        s.pitch_error_mean_rad,
+                        s.pitch_mean_ci_rad,
                         None if c is None else c.predicted.pitch_mean,
                     ),
                     curve(
                         "std",
                         sweep,
                         pitch,
-                        s.pitch_error_std,
-                        s.pitch_std_ci,
+                        s.pitch_error_std_rad,
+                        s.pitch_std_ci_rad,
                         None if c is None else c.predicted.pitch_std,
                     ),
                 ),
@@ -153,8 +153,8 @@ def experiment_figures(analysis: ExperimentAnalysis) -> list[ExperimentFigure]:
                         f"pitch {p:g}",
                         m,
                         roll,
-                        s.roll_error_mean,
-                        s.roll_mean_ci,
+                        s.roll_error_mean_rad,
+                        s.roll_mean_ci_rad,
                         None if c is None else c.predicted.roll_mean,
                     )
                     for p, m in groups
@@ -172,8 +172,8 @@ def experiment_figures(analysis: ExperimentAnalysis) -> list[ExperimentFigure]:
                         f"pitch {p:g}",
                         m,
                         roll,
-                        s.roll_error_std,
-                        s.roll_std_ci,
+                        s.roll_error_std_rad,
+                        s.roll_std_ci_rad,
                         None if c is None else c.predicted.roll_std,
                     )
                     for p, m in groups

@@ -267,8 +267,8 @@ def _problem(
         y = stats.accel_mean_g
         se = np.sqrt(np.diagonal(stats.accel_cov_g2, axis1=1, axis2=2) / n[:, None])
     else:
-        ys = {"pitch": stats.pitch_error_mean, "roll": stats.roll_error_mean}
-        ss = {"pitch": stats.pitch_error_std, "roll": stats.roll_error_std}
+        ys = {"pitch": stats.pitch_error_mean_rad, "roll": stats.roll_error_mean_rad}
+        ss = {"pitch": stats.pitch_error_std_rad, "roll": stats.roll_error_std_rad}
         keys = ["pitch", "roll"] if observable == "angles" else [observable]
         y = np.column_stack([ys[k] for k in keys])
         se = np.column_stack([ss[k] for k in keys]) / np.sqrt(n)[:, None]
@@ -561,10 +561,10 @@ def _curve_rms(stats: PositionStats, comparison: ModelComparison) -> dict[str, f
     pred = comparison.predicted
     out = {}
     for name, meas, model in (
-        ("pitch_error_mean", stats.pitch_error_mean, pred.pitch_mean),
-        ("pitch_error_std", stats.pitch_error_std, pred.pitch_std),
-        ("roll_error_mean", stats.roll_error_mean, pred.roll_mean),
-        ("roll_error_std", stats.roll_error_std, pred.roll_std),
+        ("pitch_error_mean", stats.pitch_error_mean_rad, pred.pitch_mean),
+        ("pitch_error_std", stats.pitch_error_std_rad, pred.pitch_std),
+        ("roll_error_mean", stats.roll_error_mean_rad, pred.roll_mean),
+        ("roll_error_std", stats.roll_error_std_rad, pred.roll_std),
     ):
         d = meas - model
         if name == "roll_error_mean":
