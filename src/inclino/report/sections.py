@@ -1088,8 +1088,8 @@ def _experiment_calibration(study: Study) -> Section | None:
     an_b, an_a = runs["paper-pitch"][1], after["paper-pitch"]
     x = np.rad2deg(an_b.stats.ref_pitch_rad)
     for an, label, color in ((an_b, "raw", "tab:red"), (an_a, "compensated", "tab:blue")):
-        y = np.rad2deg(an.stats.pitch_error_mean)
-        ci = np.rad2deg(an.stats.pitch_mean_ci)
+        y = np.rad2deg(an.stats.pitch_error_mean_rad)
+        ci = np.rad2deg(an.stats.pitch_mean_ci_rad)
         ax.errorbar(
             x,
             y,
@@ -1117,8 +1117,8 @@ def _experiment_calibration(study: Study) -> Section | None:
     ax.legend(fontsize=7)
     data = {
         "pitch_deg": x.tolist(),
-        "raw_mean_deg": np.rad2deg(an_b.stats.pitch_error_mean).tolist(),
-        "compensated_mean_deg": np.rad2deg(an_a.stats.pitch_error_mean).tolist(),
+        "raw_mean_deg": np.rad2deg(an_b.stats.pitch_error_mean_rad).tolist(),
+        "compensated_mean_deg": np.rad2deg(an_a.stats.pitch_error_mean_rad).tolist(),
     }
     items.append(
         Figure(
