@@ -1071,8 +1071,8 @@ def _experiment_calibration(study: Study) -> Section | None:
     brow = []
     for n, (_run, an) in runs.items():
         for curve in ("pitch", "roll"):
-            b = np.nanmax(np.abs(getattr(an.stats, f"{curve}_error_mean")))
-            a = np.nanmax(np.abs(getattr(after[n].stats, f"{curve}_error_mean")))
+            b = np.nanmax(np.abs(getattr(an.stats, f"{curve}_error_mean_rad")))
+            a = np.nanmax(np.abs(getattr(after[n].stats, f"{curve}_error_mean_rad")))
             brow.append((n, curve, math.degrees(b), math.degrees(a)))
     items.append(
         Table(
