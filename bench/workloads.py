@@ -532,7 +532,7 @@ def run_calibration(ctx: Context) -> Iterator[Record]:
         unit_in="g",
         unit_out="g",
         method="truth",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=0.0,
         parameter_covariance=np.zeros((12, 12)),
     )

@@ -143,7 +143,7 @@ def test_the_calibration_term_is_the_propagated_calibration_covariance() -> None
         unit_in="g",
         unit_out="g",
         method="test",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=0.0,
         parameter_covariance=g @ g.T,
     )
@@ -268,7 +268,7 @@ def test_compensate_reads_the_calibration_unit_and_keeps_time(tmp_path: Path, ca
         unit_in="counts",
         unit_out="g",
         method="test",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=0.0,
         parameter_covariance=np.zeros((12, 12)),
     )
@@ -325,7 +325,7 @@ def test_compensate_keeps_the_other_columns(tmp_path: Path, capsys) -> None:
         unit_in="g",
         unit_out="g",
         method="test",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=0.0,
         parameter_covariance=np.zeros((12, 12)),
     )
@@ -409,7 +409,7 @@ def test_temperature_model_applied_and_its_residual_in_the_sigma() -> None:
         unit_in="g",
         unit_out="g",
         method="test",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=0.0,
         parameter_covariance=np.zeros((12, 12)),
         temperature=TemperatureModel(

@@ -33,7 +33,7 @@ def truth(unit_in="g", matrix=M_TRUE, bias=B_TRUE, temperature=None) -> Calibrat
         unit_in=unit_in,
         unit_out="g",
         method="truth",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=0.0,
         parameter_covariance=np.zeros((12, 12)),
         temperature=temperature,

@@ -29,7 +29,7 @@ def truth(matrix=M_TRUE, bias=B_TRUE) -> CalibrationResult:
         unit_in="g",
         unit_out="g",
         method="truth",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=0.0,
         parameter_covariance=np.zeros((12, 12)),
     )

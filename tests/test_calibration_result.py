@@ -22,7 +22,7 @@ def make(matrix=None, bias=(0.01, -0.02, 0.03), unit_in="g", unit_out="g", tempe
         unit_in=unit_in,
         unit_out=unit_out,
         method="turntable",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=1e-3,
         parameter_covariance=np.diag(np.linspace(1e-8, 1e-6, 12)),
         n_samples=100,

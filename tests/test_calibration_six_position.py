@@ -87,7 +87,7 @@ def _section_norms(cal: CalibrationResult, accel, sections) -> np.ndarray:
 def test_six_position_matches_imucal_on_the_real_session(ferraris):
     folder, rec = ferraris
     sections = read_sections(folder / "example_ferraris_session_list.json")
-    cal = calibrate_six_position(rec.accel, sections, unit=rec.unit, gravity=IMUCAL_GRAVITY)
+    cal = calibrate_six_position(rec.accel, sections, unit=rec.unit, gravity_out=IMUCAL_GRAVITY)
     b_a, k_a, r_a = _imucal_reference(folder)
     # imucal: a_cal = R^-1 K^-1 (a - b), so our M = T^-1 with T = K R.
     np.testing.assert_allclose(cal.matrix, np.linalg.inv(np.diag(k_a) @ r_a), rtol=0, atol=1e-12)
@@ -115,7 +115,7 @@ def test_norm_of_every_static_section_before_and_after(ferraris):
     local gravity the calibration assumed after (imucal's: within 0.0005)."""
     folder, rec = ferraris
     sections = read_sections(folder / "example_ferraris_session_list.json")
-    cal = calibrate_six_position(rec.accel, sections, unit=rec.unit, gravity=IMUCAL_GRAVITY)
+    cal = calibrate_six_position(rec.accel, sections, unit=rec.unit, gravity_out=IMUCAL_GRAVITY)
     before = np.array([np.linalg.norm(rec.accel[s:e], axis=1).mean() for s, e in sections.values()])
     after = _section_norms(cal, rec.accel, sections.values())
     assert np.max(np.abs(before - IMUCAL_GRAVITY)) > 0.5
@@ -139,8 +139,8 @@ def test_automatic_sections_agree_with_the_annotated_ones(ferraris):
     given = read_sections(folder / "example_ferraris_session_list.json")
     found = detect_six_positions(rec.accel, rate_hz=RATE_HZ, init_static_s=3.0)
     assert set(found) == set(SIX_POSITIONS)
-    auto = calibrate_six_position(rec.accel, found, unit="mps2", gravity=IMUCAL_GRAVITY)
-    ref = calibrate_six_position(rec.accel, given, unit="mps2", gravity=IMUCAL_GRAVITY)
+    auto = calibrate_six_position(rec.accel, found, unit="mps2", gravity_out=IMUCAL_GRAVITY)
+    ref = calibrate_six_position(rec.accel, given, unit="mps2", gravity_out=IMUCAL_GRAVITY)
     std = np.sqrt(auto.parameter_std["matrix"] ** 2 + ref.parameter_std["matrix"] ** 2)
     diff = np.abs(auto.matrix - ref.matrix)
     # Columns x and y come from the same placements: equal within the noise of the means.
@@ -200,7 +200,7 @@ def test_result_survives_json(ferraris, tmp_path):
     cal.save(tmp_path / "cal.json")
     back = CalibrationResult.load(tmp_path / "cal.json")
     np.testing.assert_array_equal(back.matrix, cal.matrix)
-    assert back.unit_in == "mps2" and back.gravity == pytest.approx(9.80665)
+    assert back.unit_in == "mps2" and back.gravity_out == pytest.approx(9.80665)
 
 
 # ----------------------------------------------------------------- simulated placement error
@@ -233,7 +233,7 @@ def _bias_errors(tilt_deg: float, seeds: int) -> tuple[np.ndarray, np.ndarray]:
     new, old = [], []
     for seed in range(seeds):
         accel, sections, _ = _placed_session(np.random.default_rng(1000 + seed), tilt_deg)
-        cal = calibrate_six_position(accel, sections, unit="mps2", gravity=SIM_G)
+        cal = calibrate_six_position(accel, sections, unit="mps2", gravity_out=SIM_G)
         means, _, _ = section_means(accel, sections)
         new.append(cal.bias - SIM_B)
         old.append(means.mean(axis=0) - SIM_B)
@@ -270,13 +270,15 @@ def test_reported_bias_std_is_the_scatter_without_drift_floor():
     est, std = [], []
     for seed in range(300):
         accel, sections, _ = _placed_session(np.random.default_rng(5000 + seed), 0.0)
-        cal = calibrate_six_position(accel, sections, unit="mps2", gravity=SIM_G, drift_floor_g=0.0)
+        cal = calibrate_six_position(
+            accel, sections, unit="mps2", gravity_out=SIM_G, drift_floor_g=0.0
+        )
         est.append(cal.bias)
         std.append(cal.parameter_std["bias"])
     ratio = np.std(est, axis=0, ddof=1) / np.mean(std, axis=0)
     assert np.all(np.abs(ratio - 1) < 3 / np.sqrt(2 * 299)), ratio
     # The drift floor (0.1 mg by default) adds sigma_d^2 / 2 per axis to the variance.
-    cal = calibrate_six_position(accel, sections, unit="mps2", gravity=SIM_G)
+    cal = calibrate_six_position(accel, sections, unit="mps2", gravity_out=SIM_G)
     floor = 1e-4 * 9.80665
     expected = np.sqrt(std[-1] ** 2 + floor**2 / 2)
     np.testing.assert_allclose(cal.parameter_std["bias"], expected, rtol=0.05)
@@ -285,13 +287,13 @@ def test_reported_bias_std_is_the_scatter_without_drift_floor():
 def test_jacobian_is_the_derivative_of_the_estimator():
     accel, sections, _ = _placed_session(np.random.default_rng(7), 0.5)
     means, _, _ = section_means(accel, sections)
-    jac = six_position_jacobian(means, gravity=SIM_G)
+    jac = six_position_jacobian(means, gravity_out=SIM_G)
     h = 1e-6
     for col in range(18):
         up, down = means.copy(), means.copy()
         up.flat[col] += h
         down.flat[col] -= h
-        (m1, b1), (m0, b0) = (six_position_parameters(u, gravity=SIM_G) for u in (up, down))
+        (m1, b1), (m0, b0) = (six_position_parameters(u, gravity_out=SIM_G) for u in (up, down))
         fd = np.concatenate([b1 - b0, (m1 - m0).ravel()]) / (2 * h)
         np.testing.assert_allclose(jac[:, col], fd, rtol=0, atol=1e-7)
 
@@ -299,7 +301,7 @@ def test_jacobian_is_the_derivative_of_the_estimator():
 def test_each_pairs_calibrated_norm_is_equal_and_the_tilt_is_reported():
     rng = np.random.default_rng(11)
     accel, sections, dirs = _placed_session(rng, 0.5)
-    cal = calibrate_six_position(accel, sections, unit="mps2", gravity=SIM_G)
+    cal = calibrate_six_position(accel, sections, unit="mps2", gravity_out=SIM_G)
     means, _, _ = section_means(accel, sections)
     norm = np.linalg.norm(cal.apply(means, unit="mps2"), axis=1)
     np.testing.assert_allclose(norm[0::2], norm[1::2], rtol=1e-12)
@@ -321,7 +323,7 @@ def test_placement_tilt_above_half_a_degree_warns(tmp_path):
         s, e = sections[name]
         a_true = rot.apply([0, 0, sign * SIM_G]) * [1, -sign, 1]
         accel[s:e] = SIM_T @ a_true + SIM_B + SIM_NOISE * rng.standard_normal((e - s, 3))
-    cal = calibrate_six_position(accel, sections, unit="mps2", gravity=SIM_G)
+    cal = calibrate_six_position(accel, sections, unit="mps2", gravity_out=SIM_G)
     assert cal.placement_tilt_deg[2] == pytest.approx(0.8, abs=0.01)
     assert cal.placement_tilt_deg[2] > PLACEMENT_TILT_WARN_DEG
     assert len(cal.warnings) == 1 and "z 0.80 deg" in cal.warnings[0]

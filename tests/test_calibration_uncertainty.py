@@ -23,7 +23,7 @@ def test_residual_error_model_is_an_accel_error_source():
         unit_in="g",
         unit_out="g",
         method="x",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=0.0,
         parameter_covariance=np.eye(12) * 1e-8,
     )

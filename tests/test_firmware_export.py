@@ -210,7 +210,7 @@ def test_a_calibration_result_exports_the_same() -> None:
         unit_in="mps2",
         unit_out="mps2",
         method="six-position",
-        gravity=G_N_MPS2,
+        gravity_out=G_N_MPS2,
         residual_rms=0.01,
         parameter_covariance=np.zeros((12, 12)),
     )

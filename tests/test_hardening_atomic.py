@@ -139,7 +139,7 @@ def session(tmp_path: Path) -> tuple[Path, Path]:
             unit_in="g",
             unit_out="g",
             method="truth",
-            gravity=1.0,
+            gravity_out=1.0,
             residual_rms=0.0,
             parameter_covariance=np.zeros((12, 12)),
         ).to_json()

@@ -40,7 +40,7 @@ def _calibration() -> dict[str, object]:
         unit_in="g",
         unit_out="g",
         method="truth",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=0.0,
         parameter_covariance=np.zeros((12, 12)),
     )

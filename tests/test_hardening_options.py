@@ -102,7 +102,7 @@ def test_absurd_model_options_are_refused_in_one_line(
             unit_in="counts",
             unit_out="g",
             method="truth",
-            gravity=1.0,
+            gravity_out=1.0,
             residual_rms=0.0,
             parameter_covariance=[[0.0] * 12] * 12,
         ).to_json()

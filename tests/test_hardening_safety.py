@@ -33,7 +33,7 @@ def report(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict]:
             unit_in="g",
             unit_out="g",
             method="turntable",
-            gravity=1.0,
+            gravity_out=1.0,
             residual_rms=0.0,
             parameter_covariance=[[0.0] * 12] * 12,
         ).to_json()

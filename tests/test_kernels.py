@@ -357,7 +357,7 @@ def test_calibration_apply_compiled(isa: str) -> None:
     m = np.eye(3) + rng.normal(0, 0.01, (3, 3))
     b = rng.normal(0, 0.02, 3)
     cal = CalibrationResult(
-        bias=b, matrix=m, unit_in="g", unit_out="g", method="test", gravity=1.0,
+        bias=b, matrix=m, unit_in="g", unit_out="g", method="test", gravity_out=1.0,
         residual_rms=0.0, parameter_covariance=np.zeros((12, 12)),
     )  # fmt: skip
     a = rng.normal(0, 1, (50_000, 3))

@@ -57,7 +57,7 @@ def _valid_calibration() -> dict:
         unit_in="g",
         unit_out="g",
         method="turntable",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=1e-3,
         parameter_covariance=np.eye(12) * 1e-10,
         n_samples=100,
@@ -231,7 +231,7 @@ def test_calibration_json_round_trip(m: np.ndarray, b: list[float], unit: str) -
         unit_in=unit,
         unit_out="mps2" if unit == "mps2" else "g",
         method="turntable",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=0.0,
         parameter_covariance=np.eye(12),
     )
@@ -268,7 +268,7 @@ def test_a_calibration_with_one_key_changed_is_valid_or_refused(key: str, value:
     assert isinstance(cal.n_samples, int) and cal.n_samples >= 0
     assert cal.n_intervals is None or (isinstance(cal.n_intervals, int) and cal.n_intervals >= 0)
     assert np.all(np.isfinite(cal.bias)) and np.all(np.isfinite(cal.matrix))
-    assert math.isfinite(cal.gravity) and cal.gravity > 0
+    assert math.isfinite(cal.gravity_out) and cal.gravity_out > 0
     assert np.all(np.isfinite(cal.apply(np.array([[0.0, 0.0, 1.0]]), unit=cal.unit_in)))
 
 

@@ -171,7 +171,7 @@ def multi_position_csv(seed: int = 1, n_pos: int = 14) -> str:
         unit_in="g",
         unit_out="g",
         method="truth",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=0.0,
         parameter_covariance=np.zeros((12, 12)),
     )
@@ -888,7 +888,7 @@ def build_corpus(root: Path, catalog_text: str) -> tuple[list[Case], dict[str, P
         unit_in="g",
         unit_out="g",
         method="turntable",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=1e-3,
         parameter_covariance=np.eye(12) * 1e-10,
         n_samples=200,

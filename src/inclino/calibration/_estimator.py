@@ -27,12 +27,12 @@ class EstimatorUnits:
     ----------
     unit_in : {"g", "mps2", "counts"}
     unit_out : {"g", "mps2"}
-    gravity : float, unit_out
+    gravity_out : float, unit_out
     """
 
     unit_in: str
     unit_out: str
-    gravity: float
+    gravity_out: float
 
     def result(
         self,
@@ -54,7 +54,7 @@ class EstimatorUnits:
             unit_in=self.unit_in,
             unit_out=self.unit_out,
             method=method,
-            gravity=self.gravity,
+            gravity_out=self.gravity_out,
             residual_rms=float(residual_rms),
             parameter_covariance=np.asarray(parameter_covariance, dtype=np.float64),
             n_samples=n_samples,
@@ -68,7 +68,7 @@ class EstimatorUnits:
         )
 
 
-def estimator_units(unit: str, unit_out: str | None, gravity: float | None) -> EstimatorUnits:
+def estimator_units(unit: str, unit_out: str | None, gravity_out: float | None) -> EstimatorUnits:
     """Check ``unit`` and resolve the output unit (default :func:`default_unit_out`) and the
     local gravity in it (default g_n, :func:`default_gravity`).
 
@@ -77,5 +77,5 @@ def estimator_units(unit: str, unit_out: str | None, gravity: float | None) -> E
     if unit not in UNITS_IN:
         raise InputError(f"unit must be one of {', '.join(UNITS_IN)}, got {unit!r}")
     u_out = unit_out or default_unit_out(unit)
-    g = default_gravity(u_out) if gravity is None else float(gravity)
-    return EstimatorUnits(unit_in=unit, unit_out=u_out, gravity=g)
+    g = default_gravity(u_out) if gravity_out is None else float(gravity_out)
+    return EstimatorUnits(unit_in=unit, unit_out=u_out, gravity_out=g)

@@ -50,7 +50,7 @@ def fit_linear(
     accel_raw: Array,
     accel_true: Array,
     *,
-    gravity: float,
+    gravity_out: float,
     noise_var_floor: Array | None = None,
 ) -> LinearFit:
     """Fit a_raw = T a_true + b by least squares, axis by axis.
@@ -60,7 +60,7 @@ def fit_linear(
     accel_raw : ndarray, shape (N, 3), unit_in
     accel_true : ndarray, shape (N, 3), unit_out
         The specific force each reading should have seen.
-    gravity : float, unit_out
+    gravity_out : float, unit_out
         Scale of the prior (|a_true| at rest).
     noise_var_floor : ndarray, shape (3,), unit_in^2, optional
         Lower bound of the per-axis residual variance s_i^2 (few readings, small dof).
@@ -78,15 +78,15 @@ def fit_linear(
     if noise_var_floor is not None:
         s2 = np.maximum(s2, np.asarray(noise_var_floor, dtype=np.float64))
     # Weak prior: T ~ s_nom I with std s_nom, b ~ 0 with std s_nom * gravity (both loose).
-    s_nom = float(np.median(np.linalg.norm(raw - coef[3], axis=1))) / gravity
+    s_nom = float(np.median(np.linalg.norm(raw - coef[3], axis=1))) / gravity_out
     beta0: Array = np.asarray(coef, dtype=np.float64)
-    t_mat, bias, m, cov, warnings = _solve(x.T @ x, x.T @ raw, beta0, s2, s_nom, gravity)
+    t_mat, bias, m, cov, warnings = _solve(x.T @ x, x.T @ raw, beta0, s2, s_nom, gravity_out)
     cal = (raw - bias) @ m.T
     residual_rms = float(np.sqrt(np.mean((cal - true) ** 2)))
     return LinearFit(bias, m, t_mat, cov, residual_rms, warnings)
 
 
-def fit_linear_moments(moments: Array, n: int, *, gravity: float) -> LinearFit:
+def fit_linear_moments(moments: Array, n: int, *, gravity_out: float) -> LinearFit:
     """:func:`fit_linear` from the sums of a stream: ``moments`` = sum of z z^T over the
     readings, z = [a_raw (3), a_true (3), 1] (7 x 7), ``n`` readings. Memory does not grow
     with n.
@@ -110,8 +110,8 @@ def fit_linear_moments(moments: Array, n: int, *, gravity: float) -> LinearFit:
     b0 = coef[3]
     # mean |a_raw - b0|^2 = (sum |a|^2 - 2 b0 . sum a + n |b0|^2) / n
     ms = (np.sum(yty) - 2 * b0 @ zz[:3, 6] + n * b0 @ b0) / n
-    s_nom = float(np.sqrt(max(ms, 0.0))) / gravity
-    t_mat, bias, m, cov, warnings = _solve(xtx, xty, coef, s2, s_nom, gravity)
+    s_nom = float(np.sqrt(max(ms, 0.0))) / gravity_out
+    t_mat, bias, m, cov, warnings = _solve(xtx, xty, coef, s2, s_nom, gravity_out)
     a = np.hstack([m, -np.eye(3), -(m @ bias)[:, None]])  # (3, 7): z -> M (a - b) - a_true
     sq = float(np.trace(a @ zz @ a.T))
     residual_rms = float(np.sqrt(max(sq, 0.0) / (3 * n)))
@@ -119,12 +119,12 @@ def fit_linear_moments(moments: Array, n: int, *, gravity: float) -> LinearFit:
 
 
 def _solve(
-    xtx: Array, xty: Array, coef: Array, s2: Array, s_nom: float, gravity: float
+    xtx: Array, xty: Array, coef: Array, s2: Array, s_nom: float, gravity_out: float
 ) -> tuple[Array, Array, Array, Array, tuple[str, ...]]:
     """The prior-regularised solution of the normal equations (module docstring): T, b,
     M = T^-1, the covariance over [b, M] and the warnings naming unexcited parameters."""
     s_nom = s_nom if np.isfinite(s_nom) and s_nom > 0 else 1.0
-    prior_var = np.array([s_nom**2] * 3 + [(s_nom * gravity) ** 2])
+    prior_var = np.array([s_nom**2] * 3 + [(s_nom * gravity_out) ** 2])
     t_mat = np.empty((3, 3))
     bias = np.empty(3)
     cov_tb = np.zeros((12, 12))  # over [b (3), T row-major (9)]

@@ -63,11 +63,11 @@ def _unpack(theta: Array) -> tuple[Array, Array]:
     return theta[:3], u
 
 
-def magnitude_residual(theta: ArrayLike, means: ArrayLike, gravity: float) -> Array:
+def magnitude_residual(theta: ArrayLike, means: ArrayLike, gravity_out: float) -> Array:
     """|U (a_k - b)| - g for every interval, shape (K,), unit_out."""
     b, u = _unpack(np.asarray(theta, dtype=np.float64))
     w = (np.asarray(means, dtype=np.float64) - b) @ u.T
-    out: Array = np.linalg.norm(w, axis=1) - gravity
+    out: Array = np.linalg.norm(w, axis=1) - gravity_out
     return out
 
 
@@ -116,7 +116,7 @@ def calibrate_multi_position(
     *,
     unit: str,
     unit_out: str | None = None,
-    gravity: float | None = None,
+    gravity_out: float | None = None,
     parameters: int = 9,
     reference: Array | None = None,
     loss: str = "soft_l1",
@@ -129,7 +129,7 @@ def calibrate_multi_position(
     intervals : StaticIntervals
         From :func:`~inclino.calibration.static.detect_static` (or built by hand: means,
         variances and sample ranges).
-    unit, unit_out, gravity
+    unit, unit_out, gravity_out
         As in :func:`~inclino.calibration.turntable.calibrate_turntable`.
     parameters : {9, 12}
         9: bias, scale and upper-triangular misalignment (the frame is the sensor's own,
@@ -148,10 +148,10 @@ def calibrate_multi_position(
         ``residual_rms``: RMS of |a_cal| - g over the intervals (unit_out);
         ``n_intervals``: K.
     """
-    units = estimator_units(unit, unit_out, gravity)
+    units = estimator_units(unit, unit_out, gravity_out)
     if parameters not in MIN_INTERVALS:
         raise InputError(f"parameters must be 9 or 12, got {parameters}")
-    g = units.gravity
+    g = units.gravity_out
     k = len(intervals)
     need = MIN_INTERVALS[parameters]
     if k < need:
@@ -172,7 +172,7 @@ def calibrate_multi_position(
             )
         ref = np.asarray(reference, dtype=np.float64)
         floor = np.mean(intervals.variances / counts[:, None], axis=0)
-        fit = fit_linear(means, ref, gravity=g, noise_var_floor=floor)
+        fit = fit_linear(means, ref, gravity_out=g, noise_var_floor=floor)
         cal = (means - fit.bias) @ fit.matrix.T
         return units.result(
             "multi-position",

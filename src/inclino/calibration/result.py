@@ -201,8 +201,8 @@ class CalibrationResult:
     unit_out : {"g", "mps2"}
     method : str
         ``"turntable"``, ``"six-position"`` or ``"multi-position"``.
-    gravity : float, unit_out
-        The local gravity the fit assumed.
+    gravity_out : float, unit_out
+        The local gravity the fit assumed (JSON key ``gravity``).
     residual_rms : float, unit_out
         RMS of the fit residual (vector residual per sample for turntable and six-position,
         |a_cal| - g per static interval for multi-position).
@@ -227,7 +227,7 @@ class CalibrationResult:
     unit_in: str
     unit_out: str
     method: str
-    gravity: float
+    gravity_out: float
     residual_rms: float
     parameter_covariance: Array
     n_samples: int = 0
@@ -261,10 +261,10 @@ class CalibrationResult:
         object.__setattr__(
             self, "parameter_covariance", _array(self.parameter_covariance, (12, 12), "covariance")
         )
-        gravity = float(self.gravity)
-        if not (math.isfinite(gravity) and gravity > 0):
-            raise InputError(f"calibration gravity must be a finite number > 0, got {gravity}")
-        object.__setattr__(self, "gravity", gravity)
+        gravity_out = float(self.gravity_out)
+        if not (math.isfinite(gravity_out) and gravity_out > 0):
+            raise InputError(f"calibration gravity must be a finite number > 0, got {gravity_out}")
+        object.__setattr__(self, "gravity_out", gravity_out)
         object.__setattr__(self, "residual_rms", float(self.residual_rms))
         object.__setattr__(self, "warnings", tuple(self.warnings))
         if self.placement_tilt_deg is not None:
@@ -394,7 +394,7 @@ class CalibrationResult:
             "unit_out": self.unit_out,
             "bias": self.bias.tolist(),
             "matrix": self.matrix.tolist(),
-            "gravity": self.gravity,
+            "gravity": self.gravity_out,
             "residual_rms": self.residual_rms,
             "n_samples": int(self.n_samples),
             "n_intervals": self.n_intervals,
@@ -453,7 +453,7 @@ class CalibrationResult:
                 unit_in=str(d["unit_in"]),
                 unit_out=str(d["unit_out"]),
                 method=str(d.get("method", "unknown")),
-                gravity=float(d.get("gravity", default_gravity(str(d["unit_out"])))),
+                gravity_out=float(d.get("gravity", default_gravity(str(d["unit_out"])))),
                 residual_rms=float(d.get("residual_rms", float("nan"))),
                 parameter_covariance=np.asarray(cov, dtype=np.float64),
                 n_samples=whole_count(d.get("n_samples", 0), "calibration key 'n_samples'"),

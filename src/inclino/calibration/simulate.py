@@ -93,7 +93,7 @@ def simulate_recording(
         Extra rest at the first position (the detector's initial static period).
     temperature_c : array_like, shape (P,), deg C, optional
         Temperature at each position (held while moving to the next).
-    shake : float, in the unit of ``truth.gravity``
+    shake : float, in the unit of ``truth.gravity_out``
         Amplitude of the vibration while moving.
     rng : RngLike
     """
@@ -112,7 +112,7 @@ def simulate_recording(
     sample_kind = np.repeat(kind, lengths).astype(bool)
     sample_pos = np.repeat(owner, lengths)
     n = int(lengths.sum())
-    g = truth.gravity
+    g = truth.gravity_out
     a_static = reference_accel(pitch, roll, g)  # (P, 3)
     a_true = a_static[sample_pos]
     # Motion: interpolate towards the next position and shake.

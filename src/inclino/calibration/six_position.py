@@ -262,7 +262,7 @@ def detect_six_positions(
     return found
 
 
-def six_position_parameters(means: ArrayLike, *, gravity: float) -> tuple[Array, Array]:
+def six_position_parameters(means: ArrayLike, *, gravity_out: float) -> tuple[Array, Array]:
     """M and b from the six section means (SIX_POSITIONS order).
 
     T = (U^+ - U^-) / (2 g), M = T^-1; b = M^-1 p with p_j = (M h_j)_j, h_j the midpoint
@@ -271,7 +271,7 @@ def six_position_parameters(means: ArrayLike, *, gravity: float) -> tuple[Array,
     Parameters
     ----------
     means : array_like, shape (6, 3), unit_in
-    gravity : float, unit_out
+    gravity_out : float, unit_out
 
     Returns
     -------
@@ -279,7 +279,7 @@ def six_position_parameters(means: ArrayLike, *, gravity: float) -> tuple[Array,
     bias : ndarray, shape (3,), unit_in
     """
     u = np.asarray(means, dtype=np.float64)
-    t = (u[0::2] - u[1::2]).T / (2.0 * gravity)  # column j: (u_j^+ - u_j^-) / 2g
+    t = (u[0::2] - u[1::2]).T / (2.0 * gravity_out)  # column j: (u_j^+ - u_j^-) / 2g
     m: Array = np.asarray(np.linalg.inv(t), dtype=np.float64)
     h = 0.5 * (u[0::2] + u[1::2])  # row j: h_j
     p = np.sum(m * h, axis=1)  # p_j = m_j . h_j = (M h_j)_j
@@ -288,7 +288,7 @@ def six_position_parameters(means: ArrayLike, *, gravity: float) -> tuple[Array,
 
 
 def placement_tilt_deg(
-    means: ArrayLike, matrix: ArrayLike, bias: ArrayLike, *, gravity: float
+    means: ArrayLike, matrix: ArrayLike, bias: ArrayLike, *, gravity_out: float
 ) -> Array:
     """Common-mode placement tilt of each pair, degrees, shape (3,).
 
@@ -300,11 +300,11 @@ def placement_tilt_deg(
     u = np.asarray(means, dtype=np.float64)
     h = 0.5 * (u[0::2] + u[1::2])
     c = (h - np.asarray(bias, dtype=np.float64)) @ np.asarray(matrix, dtype=np.float64).T
-    ratio = np.clip(np.linalg.norm(c, axis=1) / gravity, 0.0, 1.0)
+    ratio = np.clip(np.linalg.norm(c, axis=1) / gravity_out, 0.0, 1.0)
     return np.asarray(np.degrees(np.arcsin(ratio)), dtype=np.float64)
 
 
-def six_position_jacobian(means: ArrayLike, *, gravity: float) -> Array:
+def six_position_jacobian(means: ArrayLike, *, gravity_out: float) -> Array:
     """d [b, M row by row] / d [u_1, ..., u_6] (each section mean's 3 components), (12, 18).
 
     Exact first derivatives of :func:`six_position_parameters`: for a change du of one
@@ -312,7 +312,7 @@ def six_position_jacobian(means: ArrayLike, *, gravity: float) -> Array:
     db = T q with q_j = dm_j . (h_j - b) + m_j . dh_j.
     """
     u = np.asarray(means, dtype=np.float64)
-    m, b = six_position_parameters(u, gravity=gravity)
+    m, b = six_position_parameters(u, gravity_out=gravity_out)
     t = np.linalg.inv(m)
     h = 0.5 * (u[0::2] + u[1::2])
     jac = np.zeros((12, 18))
@@ -320,7 +320,7 @@ def six_position_jacobian(means: ArrayLike, *, gravity: float) -> Array:
         pair, sign = divmod(k, 2)
         for c in range(3):
             dt = np.zeros((3, 3))
-            dt[c, pair] = (1.0 if sign == 0 else -1.0) / (2.0 * gravity)
+            dt[c, pair] = (1.0 if sign == 0 else -1.0) / (2.0 * gravity_out)
             dm = -m @ dt @ m
             dh = np.zeros((3, 3))
             dh[pair, c] = 0.5
@@ -334,7 +334,7 @@ def six_position_covariance(
     means: ArrayLike,
     mean_covariance: ArrayLike,
     *,
-    gravity: float,
+    gravity_out: float,
     drift_floor: float = 0.0,
 ) -> Array:
     """Covariance of [b, M row by row] (12, 12) from the noise of the six section means.
@@ -348,19 +348,19 @@ def six_position_covariance(
     means : array_like, shape (6, 3), unit_in
     mean_covariance : array_like, shape (6, 3, 3), unit_in^2
         Covariance of each section mean.
-    gravity : float, unit_out
+    gravity_out : float, unit_out
     drift_floor : float, unit_out
         sigma_d, the std no section mean is taken to be better than.
     """
     u = np.asarray(means, dtype=np.float64)
     s_k = np.asarray(mean_covariance, dtype=np.float64)
-    m, _ = six_position_parameters(u, gravity=gravity)
+    m, _ = six_position_parameters(u, gravity_out=gravity_out)
     t = np.linalg.inv(m)
     floor = drift_floor**2 * (t @ t.T)
     s = np.zeros((18, 18))
     for k in range(6):
         s[3 * k : 3 * k + 3, 3 * k : 3 * k + 3] = s_k[k] + floor
-    jac = six_position_jacobian(u, gravity=gravity)
+    jac = six_position_jacobian(u, gravity_out=gravity_out)
     cov: Array = jac @ s @ jac.T
     return 0.5 * (cov + cov.T)
 
@@ -371,7 +371,7 @@ def calibrate_six_position(
     *,
     unit: str,
     unit_out: str | None = None,
-    gravity: float | None = None,
+    gravity_out: float | None = None,
     drift_floor_g: float = DRIFT_FLOOR_G,
 ) -> CalibrationResult:
     """Six-position calibration from the sections of a recording (module docstring).
@@ -382,7 +382,7 @@ def calibrate_six_position(
         The whole recording.
     sections : dict name -> (start, end)
         Sample ranges (end exclusive) of ``x_p, x_a, y_p, y_a, z_p, z_a``.
-    unit, unit_out, gravity
+    unit, unit_out, gravity_out
         As in :func:`~inclino.calibration.turntable.calibrate_turntable`.
     drift_floor_g : float, g_n
         The std no section mean is taken to be better than (default
@@ -397,8 +397,8 @@ def calibrate_six_position(
         common-mode placement tilt of each pair (:func:`placement_tilt_deg`); a warning
         names a pair above :data:`PLACEMENT_TILT_WARN_DEG`.
     """
-    units = estimator_units(unit, unit_out, gravity)
-    g = units.gravity
+    units = estimator_units(unit, unit_out, gravity_out)
+    g = units.gravity_out
     if not (math.isfinite(drift_floor_g) and drift_floor_g >= 0):
         raise InputError(f"drift floor must be a finite number >= 0 g, got {drift_floor_g}")
     a = np.asarray(accel, dtype=np.float64)
@@ -406,7 +406,7 @@ def calibrate_six_position(
         raise InputError(f"readings must have shape (N, 3), got {a.shape}")
     means, var, counts = section_means(a, sections)
     _check_faces(means, var, counts)
-    matrix, bias = six_position_parameters(means, gravity=g)
+    matrix, bias = six_position_parameters(means, gravity_out=g)
     mean_cov = []
     sq, n_tot = 0.0, 0
     for name in SIX_POSITIONS:  # six sections, not a loop over samples
@@ -419,10 +419,10 @@ def calibrate_six_position(
     cov = six_position_covariance(
         means,
         np.array(mean_cov),
-        gravity=g,
+        gravity_out=g,
         drift_floor=drift_floor_g * default_gravity(units.unit_out),
     )
-    tilt = placement_tilt_deg(means, matrix, bias, gravity=g)
+    tilt = placement_tilt_deg(means, matrix, bias, gravity_out=g)
     warnings: tuple[str, ...] = ()
     high = [f"{'xyz'[j]} {tilt[j]:.2f} deg" for j in range(3) if tilt[j] > PLACEMENT_TILT_WARN_DEG]
     if high:

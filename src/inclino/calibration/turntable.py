@@ -29,14 +29,14 @@ MAX_ORIENTATIONS = 100_000
 Array = NDArray[np.float64]
 
 
-def reference_accel(pitch_rad: ArrayLike, roll_rad: ArrayLike, gravity: float) -> Array:
+def reference_accel(pitch_rad: ArrayLike, roll_rad: ArrayLike, gravity_out: float) -> Array:
     """True specific force at rest, g (-sin theta, cos theta sin gamma, cos theta cos gamma)
-    (paper Eq. 2); shape (..., 3), in the unit of ``gravity``."""
-    return gravity * gravity_body(np.asarray(pitch_rad, float), np.asarray(roll_rad, float))
+    (paper Eq. 2); shape (..., 3), in the unit of ``gravity_out``."""
+    return gravity_out * gravity_body(np.asarray(pitch_rad, float), np.asarray(roll_rad, float))
 
 
 def turntable_covariance(
-    accel_true: ArrayLike, variance: ArrayLike, *, gravity: float
+    accel_true: ArrayLike, variance: ArrayLike, *, gravity_out: float
 ) -> tuple[Array, tuple[str, ...]]:
     """Covariance of [b, M row by row] (12, 12) the turntable fit reports for a sensor at
     its nominal calibration (a_raw = a_true), and the fit's warnings (unexcited parameters).
@@ -49,11 +49,11 @@ def turntable_covariance(
         Variance of each position's reading per axis: the residual variance s_i^2 of the
         linear fit (:mod:`inclino.calibration._linear`), whose covariance is
         s_i^2 (X^T X)^-1 where the positions excite every parameter.
-    gravity : float, unit_out
+    gravity_out : float, unit_out
     """
     true = np.asarray(accel_true, dtype=np.float64)
     floor = np.maximum(np.asarray(variance, dtype=np.float64), 1e-30)
-    fit = fit_linear(true, true, gravity=gravity, noise_var_floor=floor)
+    fit = fit_linear(true, true, gravity_out=gravity_out, noise_var_floor=floor)
     return fit.covariance, fit.warnings
 
 
@@ -64,7 +64,7 @@ def calibrate_turntable(
     *,
     unit: str,
     unit_out: str | None = None,
-    gravity: float | None = None,
+    gravity_out: float | None = None,
     temperature_c: ArrayLike | None = None,
     temperature_degree: int = 0,
 ) -> CalibrationResult:
@@ -79,7 +79,7 @@ def calibrate_turntable(
     unit : {"g", "mps2", "counts"}
     unit_out : {"g", "mps2"}, optional
         Default: ``"mps2"`` for m/s^2 input, else ``"g"``.
-    gravity : float, unit_out, optional
+    gravity_out : float, unit_out, optional
         Local gravity; default g_n.
     temperature_c : array_like, shape (N,), deg C, optional
     temperature_degree : int
@@ -90,7 +90,7 @@ def calibrate_turntable(
     CalibrationResult
         ``method="turntable"``, ``n_intervals`` = number of distinct orientations.
     """
-    sums = TurntableSums(unit=unit, unit_out=unit_out, gravity=gravity)
+    sums = TurntableSums(unit=unit, unit_out=unit_out, gravity_out=gravity_out)
     raw = np.asarray(accel, dtype=np.float64)
     if raw.ndim != 2 or raw.shape[1] != 3:
         raise InputError(f"readings must have shape (N, 3), got {raw.shape}")
@@ -106,7 +106,7 @@ def calibrate_turntable(
         from .temperature import fit_temperature
 
         temp = np.asarray(temperature_c, dtype=np.float64).reshape(-1)[ok]
-        true = reference_accel(pitch[ok], roll[ok], sums.gravity)
+        true = reference_accel(pitch[ok], roll[ok], sums.gravity_out)
         result = fit_temperature(result, raw[ok], true, temp, degree=temperature_degree)
     return result
 
@@ -120,17 +120,17 @@ class TurntableSums:
 
     Parameters
     ----------
-    unit, unit_out, gravity
+    unit, unit_out, gravity_out
         As in :func:`calibrate_turntable`.
     """
 
     def __init__(
-        self, *, unit: str, unit_out: str | None = None, gravity: float | None = None
+        self, *, unit: str, unit_out: str | None = None, gravity_out: float | None = None
     ) -> None:
-        self.units = estimator_units(unit, unit_out, gravity)
+        self.units = estimator_units(unit, unit_out, gravity_out)
         self.unit = unit
         self.unit_out = self.units.unit_out
-        self.gravity = self.units.gravity
+        self.gravity_out = self.units.gravity_out
         self.moments = np.zeros((7, 7))
         self.n = 0
         self._orientations: set[tuple[float, float]] = set()
@@ -142,7 +142,7 @@ class TurntableSums:
         pitch = np.asarray(ref_pitch_rad, dtype=np.float64).reshape(-1)
         roll = np.asarray(ref_roll_rad, dtype=np.float64).reshape(-1)
         ok = np.all(np.isfinite(raw), axis=1) & np.isfinite(pitch) & np.isfinite(roll)
-        true = reference_accel(pitch[ok], roll[ok], self.gravity)
+        true = reference_accel(pitch[ok], roll[ok], self.gravity_out)
         z = np.column_stack([raw[ok], true, np.ones(true.shape[0])])
         self.moments += z.T @ z
         self.n += int(true.shape[0])
@@ -163,7 +163,7 @@ class TurntableSums:
                 f"turntable calibration needs at least 4 distinct orientations, found "
                 f"{n_orient}: record positions that point each axis up and down"
             )
-        fit = fit_linear_moments(self.moments, self.n, gravity=self.gravity)
+        fit = fit_linear_moments(self.moments, self.n, gravity_out=self.gravity_out)
         return self.units.result(
             "turntable",
             bias=fit.bias,

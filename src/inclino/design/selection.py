@@ -307,16 +307,16 @@ class CalibrationPlan:
             # The estimator's own covariance from the noise of the six means (its drift
             # floor is the part's Allan deviation at the dwell, already in var).
             mean_cov = np.broadcast_to(np.diag(np.maximum(var, floor)), (6, 3, 3))
-            cov = six_position_covariance(accel, mean_cov, gravity=1.0)
+            cov = six_position_covariance(accel, mean_cov, gravity_out=1.0)
         else:
-            cov, warnings = turntable_covariance(accel, var, gravity=1.0)
+            cov, warnings = turntable_covariance(accel, var, gravity_out=1.0)
         return CalibrationResult(
             bias=np.zeros(3),
             matrix=np.eye(3),
             unit_in="g",
             unit_out="g",
             method=self.method,
-            gravity=1.0,
+            gravity_out=1.0,
             residual_rms=float(np.sqrt(np.mean(var))),
             parameter_covariance=cov,
             n_samples=0,
