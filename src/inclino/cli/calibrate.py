@@ -215,7 +215,7 @@ def _turntable_streamed(
                     f"{file}: the turntable method needs columns ref_pitch_deg and ref_roll_deg"
                 )
             _check_gravity(gravity, chunk.unit)
-            sums = TurntableSums(unit=chunk.unit, gravity=gravity)
+            sums = TurntableSums(unit=chunk.unit, gravity_out=gravity)
         chunk = refs.keep(chunk)
         assert chunk.ref_pitch_deg is not None and chunk.ref_roll_deg is not None
         sums.add(chunk.accel, np.radians(chunk.ref_pitch_deg), np.radians(chunk.ref_roll_deg))
@@ -314,10 +314,10 @@ class _Median:
 def _check_compensated(norm: float, cal: CalibrationResult, file: str, cal_path: str) -> None:
     """The compensated median |a| must be near the calibration's gravity (a sensor mostly
     at rest, as the reader's unit check assumes): otherwise the data are not in unit_in."""
-    if not 0.5 * cal.gravity <= norm <= 2.0 * cal.gravity:
+    if not 0.5 * cal.gravity_out <= norm <= 2.0 * cal.gravity_out:
         raise InputError(
             f"{file}: compensated with {Path(cal_path).name}, the median |a| is {norm:.4g} "
-            f"{cal.unit_out}, not about {cal.gravity:g}: the data are not in the "
+            f"{cal.unit_out}, not about {cal.gravity_out:g}: the data are not in the "
             f"calibration's unit_in {cal.unit_in!r} (check --unit and the file's metadata)"
         )
 
@@ -357,7 +357,9 @@ def _norm_rows(
 def _print_result(cal: CalibrationResult, sections: list[dict[str, Any]]) -> None:
     std = cal.parameter_std
     u_in, u_out = cal.unit_in, cal.unit_out
-    click.echo(f"method: {cal.method}   unit: {u_in} -> {u_out}   gravity: {cal.gravity:g} {u_out}")
+    click.echo(
+        f"method: {cal.method}   unit: {u_in} -> {u_out}   gravity: {cal.gravity_out:g} {u_out}"
+    )
     click.echo(f"samples: {cal.n_samples}   intervals: {cal.n_intervals}")
     click.echo(f"bias b ({u_in}):")
     for i, ax in enumerate("xyz"):
@@ -617,7 +619,7 @@ def _calibrate(
             np.radians(rec.ref_pitch_deg),
             np.radians(rec.ref_roll_deg),
             unit=rec.unit,
-            gravity=gravity,
+            gravity_out=gravity,
             temperature_c=rec.temperature_c,
             temperature_degree=temperature_degree,
         )
@@ -639,7 +641,7 @@ def _calibrate(
                 threshold_factor=threshold_factor,
                 min_duration_s=min_static_s,
             )
-        cal = calibrate_six_position(rec.accel, sections, unit=rec.unit, gravity=gravity)
+        cal = calibrate_six_position(rec.accel, sections, unit=rec.unit, gravity_out=gravity)
     else:
         rate = sample_rate_hz(rec, rate_hz)
         if auto and parameters == "9":
@@ -650,7 +652,7 @@ def _calibrate(
                 unit=rec.unit,
                 window_s=window_s,
                 min_duration_s=min_static_s,
-                gravity=gravity,
+                gravity_out=gravity,
                 loss=loss,
             )
             click.echo(
@@ -681,7 +683,7 @@ def _calibrate(
             cal = calibrate_multi_position(
                 st,
                 unit=rec.unit,
-                gravity=gravity,
+                gravity_out=gravity,
                 parameters=int(parameters),
                 reference=reference,
                 loss=loss,
