@@ -561,7 +561,7 @@ def iter_tilt(
     g_asin = 1.0
     if cal is not None:
         to_g = 1.0 / G_N_MPS2 if cal.unit_out == "mps2" else 1.0
-        g_asin = cal.gravity * to_g
+        g_asin = cal.gravity_out * to_g
     cal_error = None if cal is None else CalibratedAccelError(cal)
 
     state: dict[str, Any] = {"carry": None, "index": 0, "read": 0, "checked": False}
@@ -699,7 +699,7 @@ def calibrated_chunk(
         if not state["checked"] and rec.n:
             norms = np.linalg.norm(a if keep is None else a[keep], axis=1)
             norm = float(np.median(norms)) if norms.size else 1.0
-            g = cal.gravity * to_g
+            g = cal.gravity_out * to_g
             if not 0.5 * g <= norm <= 2.0 * g:
                 raise InputError(
                     f"{rec.source}: calibrated, the median |a| is {norm:.4g} g, not about "

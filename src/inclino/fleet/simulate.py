@@ -159,7 +159,7 @@ def simulate_fleet(
             unit_in="g",
             unit_out="g",
             method="simulated",
-            gravity=1.0,
+            gravity_out=1.0,
             residual_rms=0.0,
             parameter_covariance=np.zeros((12, 12)),
             temperature=TemperatureModel(
@@ -178,7 +178,7 @@ def simulate_fleet(
             unit_in="g",
             unit_out="g",
             method="simulated",
-            gravity=1.0,
+            gravity_out=1.0,
             residual_rms=0.0,
             parameter_covariance=np.zeros((12, 12)),
             temperature=est,

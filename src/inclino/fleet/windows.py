@@ -315,7 +315,7 @@ def window_tilt(
     model = None if sensor is None else resolve_sensor(sensor, rate_hz)
     noise = WindowNoise.none() if model is None else WindowNoise.from_sensor(model, rate_hz)
     to_g = _to_g(calibration)
-    g_asin = 1.0 if calibration is None else calibration.gravity * to_g
+    g_asin = 1.0 if calibration is None else calibration.gravity_out * to_g
     cal_error = None if calibration is None else CalibratedAccelError(calibration)
     temp_res = np.broadcast_to(np.asarray(temperature_residual_g, dtype=np.float64), (3,))
     rows = {
