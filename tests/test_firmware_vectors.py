@@ -160,7 +160,7 @@ def test_c_tilt_matches_float64_within_the_stated_tolerance(core: FirmwareCore) 
             sel = np.array([r["pitch_formula"] == formula and r["gravity_g"] == g for r in rows])
             if not sel.any():
                 continue
-            p, r_, f = core.tilt(a[sel], pitch_formula=formula, g=float(np.float32(g)))
+            p, r_, f = core.tilt(a[sel], pitch_formula=formula, gravity_g=float(np.float32(g)))
             got_p[sel] = np.rad2deg(p.astype(np.float64))
             got_r[sel] = np.rad2deg(r_.astype(np.float64))
             got_f[sel] = f

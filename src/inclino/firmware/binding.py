@@ -194,7 +194,7 @@ class FirmwareCore:
         self._lib = lib
 
     def tilt(
-        self, accel_g: ArrayLike, *, pitch_formula: PitchFormula = "atan2", g: float = 1.0
+        self, accel_g: ArrayLike, *, pitch_formula: PitchFormula = "atan2", gravity_g: float = 1.0
     ) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.uint8]]:
         """``inclino_tilt`` over (..., 3) float32 vectors: pitch, roll (rad, float32), flags."""
         a = np.ascontiguousarray(np.asarray(accel_g, dtype=np.float32))
@@ -209,7 +209,7 @@ class FirmwareCore:
             flat.ctypes.data_as(fp),
             n,
             PITCH_CODE[pitch_formula],
-            float(np.float32(g)),
+            float(np.float32(gravity_g)),
             pitch.ctypes.data_as(fp),
             roll.ctypes.data_as(fp),
             flags.ctypes.data_as(ctypes.POINTER(ctypes.c_uint8)),
