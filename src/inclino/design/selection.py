@@ -564,100 +564,144 @@ def select_parts(
         cal_rows = calibration_term(
             calibration, envelope, confidence=confidence, pitch_formula=pitch_formula
         )
+    request = _Request(
+        envelope=envelope,
+        accuracy_rad=accuracy_rad,
+        confidence=confidence,
+        combine=combine,
+        pitch_formula=pitch_formula,
+        missing=missing,
+        calibrated=calibrated,
+        residuals=residuals,
+        calibration=calibration,
+        calibration_rows=cal_rows,
+        compare_raw=compare_raw,
+    )
     out = []
-    t_ref = 25.0
     for part in parts:
-        gaps: tuple[str, ...]
-        if isinstance(part, SensorModel):
-            changes = {
-                k: v
-                for k, v in (("bandwidth_hz", bandwidth_hz), ("averaging_s", averaging_s))
-                if v is not None
-            }
-            model = part.at(**changes) if changes else part
-            gaps = model_gaps(model)
-        else:
-            model = sensor_from_part(
-                part,
-                bandwidth_hz=bandwidth_hz,
-                averaging_s=averaging_s,
-                temperature_c=t_ref,
-                **(part_options or {}),
-            )
-            gaps = part.missing()
-        raw_gaps = gaps
-        raw_model = model
-        if calibrated:
-            gaps = tuple(g for g in gaps if g not in CALIBRATED_FIGURES)
-        if residuals is not None:
-            model = apply_calibration(model, residuals)
-        budget_model = model
-        if calibration is not None:
-            budget_model = model.without("bias", "scale", "misalignment")
-        if isinstance(calibration, CalibrationPlan) and calibration.temperature_c is not None:
-            budget_model = _drift_left(budget_model, calibration, envelope)
-        budget = error_budget(
-            budget_model, envelope, confidence=confidence, pitch_formula=pitch_formula
-        )
-        if calibration is not None:
-            if isinstance(calibration, CalibrationPlan):
-                cal = calibration.predicted(model)
-                rows = calibration_term(
-                    cal, envelope, confidence=confidence, pitch_formula=pitch_formula
-                )
-                note = (
-                    "calibration: "
-                    + calibration.describe()
-                    + (
-                        " (the part lacks a noise figure: computed without it)"
-                        if "noise_density_ug_per_rthz" in gaps
-                        else ""
-                    )
-                )
-            else:
-                assert cal_rows is not None
-                rows = cal_rows
-                note = (
-                    f"calibration: the parameter covariance of a {calibration.method} "
-                    "calibration"
-                    + (
-                        "; its temperature model is not in that covariance: the drift "
-                        "rows stay the datasheet's"
-                        if calibration.temperature is not None
-                        else ""
-                    )
-                )
-            budget = _with_calibration(budget, rows[0], rows[1], note)
-        p, r = budget.total(combine)
-        within = bool(p <= accuracy_rad and r <= accuracy_rad)
-        meets: bool | None = within
-        if within and gaps and missing == "unknown":
-            meets = None
-        raw_error: float | None = None
-        why = ""
-        if calibrated and compare_raw:
-            raw_budget = error_budget(
-                raw_model, envelope, confidence=confidence, pitch_formula=pitch_formula
-            )
-            raw_error = max(raw_budget.total(combine))
-            if max(p, r) > raw_error:
-                why = _calibrated_above_raw(raw_gaps, budget, raw_error)
-        out.append(
-            Candidate(
-                part=model.name,
-                meets=meets,
-                pitch_error_rad=p,
-                roll_error_rad=r,
-                dominant_term=budget.dominant(),
-                complete=not gaps,
-                missing=gaps,
-                budget=budget,
-                model=budget_model,
-                raw_error_rad=raw_error,
-                note=why,
-            )
-        )
+        model, gaps = _part_model(part, bandwidth_hz, averaging_s, part_options)
+        out.append(_candidate(model, gaps, request))
     return sorted(out, key=_rank_key)
+
+
+@dataclass(frozen=True)
+class _Request:
+    """The options of one :func:`select_parts` call that every part is judged by."""
+
+    envelope: Envelope
+    accuracy_rad: float
+    confidence: float
+    combine: Combine
+    pitch_formula: PitchFormula
+    missing: MissingPolicy
+    calibrated: bool
+    residuals: CalibrationResiduals | None
+    calibration: CalibrationResult | CalibrationPlan | None
+    calibration_rows: tuple[NDArray[np.float64], NDArray[np.float64]] | None
+    compare_raw: bool
+
+
+def _part_model(
+    part: PartSpec | SensorModel,
+    bandwidth_hz: float | None,
+    averaging_s: float | None,
+    part_options: dict[str, Any] | None,
+) -> tuple[SensorModel, tuple[str, ...]]:
+    """A part's sensor model at the reference temperature and the figures it lacks."""
+    if isinstance(part, SensorModel):
+        changes = {
+            k: v
+            for k, v in (("bandwidth_hz", bandwidth_hz), ("averaging_s", averaging_s))
+            if v is not None
+        }
+        model = part.at(**changes) if changes else part
+        return model, model_gaps(model)
+    model = sensor_from_part(
+        part,
+        bandwidth_hz=bandwidth_hz,
+        averaging_s=averaging_s,
+        temperature_c=25.0,
+        **(part_options or {}),
+    )
+    return model, part.missing()
+
+
+def _calibration_rows(
+    model: SensorModel, gaps: tuple[str, ...], req: _Request
+) -> tuple[tuple[NDArray[np.float64], NDArray[np.float64]], str]:
+    """The calibration row (k sigma of pitch and roll per pitch, rad) and its note: the
+    plan's predicted covariance for this part, or the given result's (the same for all)."""
+    calibration = req.calibration
+    if isinstance(calibration, CalibrationPlan):
+        cal = calibration.predicted(model)
+        rows = calibration_term(
+            cal, req.envelope, confidence=req.confidence, pitch_formula=req.pitch_formula
+        )
+        note = (
+            "calibration: "
+            + calibration.describe()
+            + (
+                " (the part lacks a noise figure: computed without it)"
+                if "noise_density_ug_per_rthz" in gaps
+                else ""
+            )
+        )
+        return rows, note
+    assert calibration is not None and req.calibration_rows is not None
+    note = f"calibration: the parameter covariance of a {calibration.method} calibration" + (
+        "; its temperature model is not in that covariance: the drift rows stay the datasheet's"
+        if calibration.temperature is not None
+        else ""
+    )
+    return req.calibration_rows, note
+
+
+def _candidate(model: SensorModel, gaps: tuple[str, ...], req: _Request) -> Candidate:
+    """One part judged: its budget (calibrated as requested), verdict and ranking error."""
+    raw_gaps = gaps
+    raw_model = model
+    if req.calibrated:
+        gaps = tuple(g for g in gaps if g not in CALIBRATED_FIGURES)
+    if req.residuals is not None:
+        model = apply_calibration(model, req.residuals)
+    budget_model = model
+    if req.calibration is not None:
+        budget_model = model.without("bias", "scale", "misalignment")
+    if isinstance(req.calibration, CalibrationPlan) and req.calibration.temperature_c is not None:
+        budget_model = _drift_left(budget_model, req.calibration, req.envelope)
+    budget = error_budget(
+        budget_model, req.envelope, confidence=req.confidence, pitch_formula=req.pitch_formula
+    )
+    if req.calibration is not None:
+        rows, note = _calibration_rows(model, gaps, req)
+        budget = _with_calibration(budget, rows[0], rows[1], note)
+    p, r = budget.total(req.combine)
+    within = bool(p <= req.accuracy_rad and r <= req.accuracy_rad)
+    meets: bool | None = within
+    if within and gaps and req.missing == "unknown":
+        meets = None
+    raw_error: float | None = None
+    why = ""
+    if req.calibrated and req.compare_raw:
+        raw_budget = error_budget(
+            raw_model, req.envelope, confidence=req.confidence, pitch_formula=req.pitch_formula
+        )
+        raw_error = max(raw_budget.total(req.combine))
+        if max(p, r) > raw_error:
+            why = _calibrated_above_raw(raw_gaps, budget, raw_error)
+    return Candidate(
+        part=model.name,
+        meets=meets,
+        pitch_error_rad=p,
+        roll_error_rad=r,
+        dominant_term=budget.dominant(),
+        complete=not gaps,
+        missing=gaps,
+        budget=budget,
+        model=budget_model,
+        raw_error_rad=raw_error,
+        note=why,
+    )
 
 
 def _drift_left(model: SensorModel, plan: CalibrationPlan, envelope: Envelope) -> SensorModel:
