@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
-from ._estimator import estimator_units
+from ._estimator import EstimatorUnits, estimator_units
 from ._linear import UNEXCITED_VARIANCE_RATIO, fit_linear
 from .result import CalibrationResult
 from .static import StaticIntervals, detect_static
@@ -170,20 +170,7 @@ def calibrate_multi_position(
                 "12 parameters need the true orientation of each interval (ref_pitch_deg, "
                 "ref_roll_deg): |M (a - b)| = g alone cannot see a rotation of M; use 9"
             )
-        ref = np.asarray(reference, dtype=np.float64)
-        floor = np.mean(intervals.variances / counts[:, None], axis=0)
-        fit = fit_linear(means, ref, gravity_out=g, noise_var_floor=floor)
-        cal = (means - fit.bias) @ fit.matrix.T
-        return units.result(
-            "multi-position",
-            bias=fit.bias,
-            matrix=fit.matrix,
-            residual_rms=float(np.sqrt(np.mean((np.linalg.norm(cal, axis=1) - g) ** 2))),
-            parameter_covariance=fit.covariance,
-            n_samples=n_samples,
-            n_intervals=k,
-            warnings=fit.warnings,
-        )
+        return _full_matrix(intervals, np.asarray(reference, dtype=np.float64), units)
     if noise_std is None:
         pooled = np.sum(intervals.variances * (counts[:, None] - 1)) / max(
             3 * np.sum(counts - 1), 1
@@ -191,6 +178,50 @@ def calibrate_multi_position(
         sigma = float(np.sqrt(pooled))
     else:
         sigma = float(noise_std)
+    theta, cov9, resid, wt, prior_std = _fit_upper(means, counts, sigma, g, loss)
+    b, u = _unpack(theta)
+    return units.result(
+        "multi-position",
+        bias=b,
+        matrix=u,
+        residual_rms=float(np.sqrt(np.mean(resid**2))),
+        parameter_covariance=_embed_covariance(cov9),
+        n_samples=n_samples,
+        n_intervals=k,
+        warnings=_fit_warnings(cov9, prior_std, resid * wt),
+    )
+
+
+def _full_matrix(
+    intervals: StaticIntervals, reference: Array, units: EstimatorUnits
+) -> CalibrationResult:
+    """12 parameters: the linear least squares of the interval means on their reference
+    specific force (:mod:`inclino.calibration._linear`); residual RMS of |a_cal| - g."""
+    g = units.gravity_out
+    means = np.asarray(intervals.means, dtype=np.float64)
+    counts = np.asarray(intervals.counts, dtype=np.float64)
+    floor = np.mean(intervals.variances / counts[:, None], axis=0)
+    fit = fit_linear(means, reference, gravity_out=g, noise_var_floor=floor)
+    cal = (means - fit.bias) @ fit.matrix.T
+    return units.result(
+        "multi-position",
+        bias=fit.bias,
+        matrix=fit.matrix,
+        residual_rms=float(np.sqrt(np.mean((np.linalg.norm(cal, axis=1) - g) ** 2))),
+        parameter_covariance=fit.covariance,
+        n_samples=int(counts.sum()),
+        n_intervals=len(intervals),
+        warnings=fit.warnings,
+    )
+
+
+def _fit_upper(
+    means: Array, counts: Array, sigma: float, g: float, loss: str
+) -> tuple[Array, Array, Array, Array, Array]:
+    """9 parameters: the robust nonlinear least squares of the module docstring, with a
+    weak prior. Returns theta, its covariance (9, 9), the residuals |U (a_k - b)| - g (K,),
+    the weights sqrt(n_k) / sigma (K,) and the prior's std (9,)."""
+    k = means.shape[0]
     # Initial guess: centre of the readings, isotropic scale.
     b0 = 0.5 * (means.max(axis=0) + means.min(axis=0))
     s0 = float(np.median(np.linalg.norm(means - b0, axis=1))) / g
@@ -238,6 +269,13 @@ def calibrate_multi_position(
     dof = k - 9
     if chi2 > chi2_dist.ppf(0.99, dof):  # the model does not fit to the noise: say how much
         cov9 *= chi2 / dof
+    return theta, cov9, resid, wt, prior_std
+
+
+def _fit_warnings(cov9: Array, prior_std: Array, z: Array) -> tuple[str, ...]:
+    """The parameters the orientations do not excite (posterior variance near the prior's)
+    and the intervals beyond 5 sigma of |a| = g (``z``: weighted residuals, (K,))."""
+    k = z.shape[0]
     warnings: list[str] = []
     ratio = np.diag(cov9) / prior_std**2
     weak = [_NAMES[i] for i in np.flatnonzero(ratio > UNEXCITED_VARIANCE_RATIO)]
@@ -247,23 +285,13 @@ def calibrate_multi_position(
             "starting value and their std is the prior's; add orientations that point each "
             "axis up and down and in between"
         )
-    outliers = int(np.sum(np.abs(resid * wt) > 5.0))
+    outliers = int(np.sum(np.abs(z) > 5.0))
     if outliers:
         warnings.append(
             f"{outliers} of {k} intervals deviate from |a| = g by more than 5 sigma (not static, "
             "or a nonlinearity): the robust loss gave them less weight"
         )
-    b, u = _unpack(theta)
-    return units.result(
-        "multi-position",
-        bias=b,
-        matrix=u,
-        residual_rms=float(np.sqrt(np.mean(resid**2))),
-        parameter_covariance=_embed_covariance(cov9),
-        n_samples=n_samples,
-        n_intervals=k,
-        warnings=tuple(warnings),
-    )
+    return tuple(warnings)
 
 
 def _unbiased_residual(res: CalibrationResult) -> float:
