@@ -385,54 +385,23 @@ def fit_noise_terms(
     ad_fit = adev.with_noise(alpha_all)
     edf = ad_fit.edf[sel]
     parts = basis * coef
-    share = parts / model[:, None]
     avar_lo, avar_hi = (b**2 for b in chi2_interval(np.sqrt(v), edf, confidence))
     q_lo, q_hi = (b**2 for b in chi2_interval(np.ones_like(v), edf, confidence))
-
-    terms = []
-    for k, name in enumerate(TERM_NAMES):
-        # Where the coefficient is best determined: the narrowest interval of
-        # (avar - others) / shape expected from the model (not from the noisy estimate, so
-        # the choice does not select a lucky point), among the taus where the term
-        # dominates (if any) and that have >= MIN_READ_EDF degrees of freedom.
-        usable = edf >= MIN_READ_EDF
-        if not usable.any():
-            usable = edf > 0
-        dominant = usable & (share[:, k] >= RESOLVED_SHARE)
-        if dominant.any():
-            i = int(np.argmin(np.where(dominant, model * (q_hi - q_lo) / basis[:, k], np.inf)))
-            others = model[i] - parts[i, k]
-            value2 = (v[i] - others) / basis[i, k]
-            lo2 = (avar_lo[i] - others) / basis[i, k]
-            hi2 = (avar_hi[i] - others) / basis[i, k]
-            if lo2 > 0.0:
-                terms.append(
-                    TermEstimate(
-                        name,
-                        math.sqrt(max(value2, 0.0)),
-                        math.sqrt(lo2),
-                        math.sqrt(hi2),
-                        float(t[i]),
-                        float(share[i, k]),
-                        True,
-                        confidence,
-                    )
-                )
-                continue
-        # Not resolved: an upper bound where it is expected tightest, without subtracting
-        # the other terms (conservative).
-        j = int(np.argmin(np.where(usable, model * q_hi / basis[:, k], np.inf)))
-        est = TermEstimate(
-            name,
-            math.sqrt(coef[k]),
-            0.0,
-            math.sqrt(avar_hi[j] / basis[j, k]),
-            float(t[j]),
-            float(share[j, k]),
-            False,
-            confidence,
-        )
-        terms.append(est)
+    fitted = _Fitted(
+        tau_s=t,
+        avar=v,
+        edf=edf,
+        model=model,
+        basis=basis,
+        parts=parts,
+        share=parts / model[:, None],
+        avar_lo=avar_lo,
+        avar_hi=avar_hi,
+        q_lo=q_lo,
+        q_hi=q_hi,
+        coef=coef,
+    )
+    terms = [_read_term(k, name, fitted, confidence) for k, name in enumerate(TERM_NAMES)]
     i_min = int(np.argmin(adev.adev))
     return AxisCharacterization(
         axis=axis,
@@ -447,6 +416,71 @@ def fit_noise_terms(
         sample_std_g=float(adev.adev[0]) if adev.m[0] == 1 else float("nan"),
         mean_g=mean_g,
         temperature=temperature,
+    )
+
+
+@dataclass(frozen=True)
+class _Fitted:
+    """The weighted fit at the taus it used (K of them): the estimate ``avar`` with its edf
+    and its chi-squared interval [avar_lo, avar_hi] at the confidence, the same interval
+    of a unit variance [q_lo, q_hi], the fitted ``model`` = basis @ coef, each term's part
+    of it (K, 3) and its share."""
+
+    tau_s: NDArray[np.float64]
+    avar: NDArray[np.float64]
+    edf: NDArray[np.float64]
+    model: NDArray[np.float64]
+    basis: NDArray[np.float64]
+    parts: NDArray[np.float64]
+    share: NDArray[np.float64]
+    avar_lo: NDArray[np.float64]
+    avar_hi: NDArray[np.float64]
+    q_lo: NDArray[np.float64]
+    q_hi: NDArray[np.float64]
+    coef: NDArray[np.float64]
+
+
+def _read_term(k: int, name: str, f: _Fitted, confidence: float) -> TermEstimate:
+    """Term ``k`` read where it is best determined (steps 3 and 4 of the module docstring):
+    resolved with its interval, or the fit's value with an upper bound."""
+    # Where the coefficient is best determined: the narrowest interval of
+    # (avar - others) / shape expected from the model (not from the noisy estimate, so
+    # the choice does not select a lucky point), among the taus where the term
+    # dominates (if any) and that have >= MIN_READ_EDF degrees of freedom.
+    usable = f.edf >= MIN_READ_EDF
+    if not usable.any():
+        usable = f.edf > 0
+    dominant = usable & (f.share[:, k] >= RESOLVED_SHARE)
+    if dominant.any():
+        width = f.model * (f.q_hi - f.q_lo) / f.basis[:, k]
+        i = int(np.argmin(np.where(dominant, width, np.inf)))
+        others = f.model[i] - f.parts[i, k]
+        value2 = (f.avar[i] - others) / f.basis[i, k]
+        lo2 = (f.avar_lo[i] - others) / f.basis[i, k]
+        hi2 = (f.avar_hi[i] - others) / f.basis[i, k]
+        if lo2 > 0.0:
+            return TermEstimate(
+                name,
+                math.sqrt(max(value2, 0.0)),
+                math.sqrt(lo2),
+                math.sqrt(hi2),
+                float(f.tau_s[i]),
+                float(f.share[i, k]),
+                True,
+                confidence,
+            )
+    # Not resolved: an upper bound where it is expected tightest, without subtracting
+    # the other terms (conservative).
+    j = int(np.argmin(np.where(usable, f.model * f.q_hi / f.basis[:, k], np.inf)))
+    return TermEstimate(
+        name,
+        math.sqrt(f.coef[k]),
+        0.0,
+        math.sqrt(f.avar_hi[j] / f.basis[j, k]),
+        float(f.tau_s[j]),
+        float(f.share[j, k]),
+        False,
+        confidence,
     )
 
 
