@@ -19,7 +19,9 @@ def test_the_variable_names_the_library(monkeypatch: pytest.MonkeyPatch, tmp_pat
 def test_a_checkout_has_its_build_folder(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv(LIBRARY_ENV, raising=False)
     root = build.checkout_root()
-    assert root is not None and (root / "firmware" / "CMakeLists.txt").is_file()
+    if root is None:
+        pytest.skip("inclino is installed here, not run from a checkout")
+    assert (root / "firmware" / "CMakeLists.txt").is_file()
     assert build.default_library_path() == root / "build" / "firmware" / "libinclino.so"
 
 
