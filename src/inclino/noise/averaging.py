@@ -54,7 +54,7 @@ class AllanModel:
         """From a :class:`inclino.sensor.SensorModel` (its density, B and K)."""
         nd = model.noise_density_g_per_rthz
         if nd is None:
-            nd = model._density()
+            nd = model.white_noise_density_g_per_rthz()
         return cls(
             np.asarray(nd, dtype=np.float64),
             np.asarray(model.bias_instability_g, dtype=np.float64),

@@ -376,7 +376,10 @@ class SensorModel:
             return self.noise_density_g_per_rthz * math.sqrt(self.enbw_hz)
         return np.zeros(3)
 
-    def _density(self) -> Array:
+    def white_noise_density_g_per_rthz(self) -> Array:
+        """The one-sided white-noise density ND per axis, g_n/sqrt(Hz), shape (3,): the
+        given density, else the RMS over the noise bandwidth, noise_rms_g / sqrt(ENBW),
+        else 0. Raises ValueError for an RMS without a bandwidth."""
         if self.noise_density_g_per_rthz is not None:
             return np.array(self.noise_density_g_per_rthz)
         if self.noise_rms_g is None:
@@ -397,7 +400,7 @@ class SensorModel:
         if np.any(~np.isfinite(tau) | (tau <= 0)):
             raise ValueError("averaging time must be finite and > 0 s")
         white1 = self.white_noise_std_g**2
-        nd = self._density() if np.any(white1 > 0) else np.zeros(3)
+        nd = self.white_noise_density_g_per_rthz() if np.any(white1 > 0) else np.zeros(3)
         white = np.minimum(white1, nd**2 / (2.0 * tau))
         flicker = (BIAS_INSTABILITY_FACTOR * self.bias_instability_g) ** 2
         walk = self.random_walk_g_per_rts**2 * tau / 3.0
