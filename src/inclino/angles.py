@@ -164,7 +164,7 @@ class WindowNoise:
 
 def _has_density(model: SensorModel) -> bool:
     try:
-        model._density()
+        model.white_noise_density_g_per_rthz()
     except ValueError:
         return model.noise_density_g_per_rthz is not None
     return True
