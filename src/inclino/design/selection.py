@@ -178,11 +178,11 @@ class CalibrationPlan:
     :meth:`predicted` is the covariance the method's own estimator reports for such a
     recording (the Cramer-Rao bound of its linearised model), evaluated at the nominal
     sensor (M = I, b = 0), with the per-position variance below: turntable by its linear
-    least squares (:mod:`inclino.calibration._linear`), six-position by J S J^T of its
-    pairwise estimator (:func:`inclino.calibration.six_position.six_position_covariance`;
+    least squares (:func:`inclino.calibration.turntable_covariance`), six-position by
+    J S J^T of its pairwise estimator (:func:`inclino.calibration.six_position_covariance`;
     the reference error is counted as noise there, conservative for the bias, which
-    placement reaches only at second order), multi-position
-    by (J^T W J)^-1 with the magnitude Jacobian of :mod:`inclino.calibration.multi_position`.
+    placement reaches only at second order), multi-position by (J^T W J)^-1 with its
+    magnitude Jacobian (:func:`inclino.calibration.multi_position_covariance`).
     Multi-position observes only the upper-triangular M (the triad's shape, not its rotation
     in the housing): the three rotation angles keep a zero covariance, i.e. the mounting of
     the triad in the housing is taken as known.
