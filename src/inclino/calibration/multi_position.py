@@ -216,12 +216,13 @@ def _full_matrix(
 
 
 def _fit_upper(
-    means: Array, counts: Array, sigma: float, g: float, loss: str
+    means: Array, counts: Array, sigma: float, gravity_out: float, loss: str
 ) -> tuple[Array, Array, Array, Array, Array]:
     """9 parameters: the robust nonlinear least squares of the module docstring, with a
     weak prior. Returns theta, its covariance (9, 9), the residuals |U (a_k - b)| - g (K,),
     the weights sqrt(n_k) / sigma (K,) and the prior's std (9,)."""
     k = means.shape[0]
+    g = gravity_out
     # Initial guess: centre of the readings, isotropic scale.
     b0 = 0.5 * (means.max(axis=0) + means.min(axis=0))
     s0 = float(np.median(np.linalg.norm(means - b0, axis=1))) / g
