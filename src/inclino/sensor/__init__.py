@@ -8,6 +8,10 @@
   and variance.
 - :func:`sensor_from_part` (``from_part.py``): a catalog part's figures as a model.
 - :func:`load_sensor` / :func:`save_sensor` (``io.py``): a part name or a TOML model file.
+
+May import the foundation, ``inclino.io`` and ``inclino.noise.allan`` (the Allan floor factor
+``BIAS_INSTABILITY_FACTOR``; that module imports nothing of the models); never ``tilt``,
+``calibration``, ``design``, ``report``, ``fleet`` or ``cli``.
 """
 
 from __future__ import annotations
