@@ -172,25 +172,8 @@ def simulate_chain(
     samples = np.broadcast_to(a_true[:, None, :], (k, n, 3))
     counts = np.asarray(sensor.measure(samples, rng=gen).counts, dtype=np.int64)
 
-    # the MCU: one continuous stream of frames over all attitudes
-    stream = bytearray()
-    t0 = 0
-    for i in range(k):  # one call into the core per attitude
-        ts = (t0 + np.arange(n, dtype=np.int64) * sample_period_us) % (1 << 32)
-        frames, _ = core.run(cfg, counts[i], ts, first_seq=(i * n_blocks) % (1 << 16))
-        stream += frames
-        t0 += n * sample_period_us
-
-    # the host
-    dec = FrameDecoder()
-    decoded = dec.feed(bytes(stream)) + dec.finish()
-    if len(decoded) != k * n_blocks:
-        raise RuntimeError(f"decoded {len(decoded)} frames of {k * n_blocks} sent")
-    fields = np.array(
-        [[f.pitch_deg, f.roll_deg, f.sigma_pitch_deg, f.sigma_roll_deg] for f in decoded],
-        dtype=np.float64,
-    ).reshape(k, n_blocks, 4)
-    flags = np.array([f.flags for f in decoded], dtype=np.uint8).reshape(k, n_blocks)
+    stream = _mcu_stream(core, cfg, counts, n_blocks, sample_period_us)
+    dec, fields, flags = _decode(stream, k, n_blocks)
     rad = np.deg2rad(fields)
 
     # the error model of one block mean
@@ -212,5 +195,40 @@ def simulate_chain(
         predicted=predicted,
         block_size=block_size,
         decoder=dec.stats,
-        stream=bytes(stream),
+        stream=stream,
     )
+
+
+def _mcu_stream(
+    core: FirmwareCore,
+    cfg: FirmwareConfig,
+    counts: NDArray[np.int64],
+    n_blocks: int,
+    sample_period_us: int,
+) -> bytes:
+    """The MCU: the counts of K attitudes (K, n, 3) through the core, one continuous stream
+    of frames (timestamps and sequence numbers running on across attitudes)."""
+    k, n = counts.shape[0], counts.shape[1]
+    stream = bytearray()
+    t0 = 0
+    for i in range(k):  # one call into the core per attitude
+        ts = (t0 + np.arange(n, dtype=np.int64) * sample_period_us) % (1 << 32)
+        frames, _ = core.run(cfg, counts[i], ts, first_seq=(i * n_blocks) % (1 << 16))
+        stream += frames
+        t0 += n * sample_period_us
+    return bytes(stream)
+
+
+def _decode(stream: bytes, k: int, n_blocks: int) -> tuple[FrameDecoder, Array, NDArray[np.uint8]]:
+    """The host: the decoder over the stream, its frames' pitch, roll and sigmas (deg,
+    (K, B, 4)) and flags (K, B)."""
+    dec = FrameDecoder()
+    decoded = dec.feed(stream) + dec.finish()
+    if len(decoded) != k * n_blocks:
+        raise RuntimeError(f"decoded {len(decoded)} frames of {k * n_blocks} sent")
+    fields = np.array(
+        [[f.pitch_deg, f.roll_deg, f.sigma_pitch_deg, f.sigma_roll_deg] for f in decoded],
+        dtype=np.float64,
+    ).reshape(k, n_blocks, 4)
+    flags = np.array([f.flags for f in decoded], dtype=np.uint8).reshape(k, n_blocks)
+    return dec, fields, flags
