@@ -51,27 +51,13 @@ def _module_level_definitions() -> dict[str, list[str]]:
 
 TABLE = _table()
 
-#: Strict: these fail today and must pass (then the mark goes) once the Allan factor is
-#: defined in inclino.noise.allan only and imported by sensor.model, noise.characterize and
-#: cli/characterize.py (which still divides by a bare 0.664), and sensor.from_part imports
-#: G_N_MPS2 instead of its own 9.80665.
-_ALLAN_PENDING = pytest.mark.xfail(
-    strict=True, reason="Allan factor defined twice, a bare 0.664 and a second g_n"
-)
-
 
 def test_the_table_lists_the_constants_of_the_decisions() -> None:
     names = {name for name, _, _ in TABLE}
     assert {"G_N_MPS2", "BIAS_INSTABILITY_FACTOR", "NEAR_SINGULAR_PITCH_RAD"} <= names
 
 
-@pytest.mark.parametrize(
-    ("name", "value", "module"),
-    [
-        pytest.param(*r, id=r[0], marks=_ALLAN_PENDING if r[0] == "BIAS_INSTABILITY_FACTOR" else ())
-        for r in TABLE
-    ],
-)
+@pytest.mark.parametrize(("name", "value", "module"), TABLE, ids=[r[0] for r in TABLE])
 def test_each_constant_is_the_codes_and_defined_once(name: str, value: str, module: str) -> None:
     got = getattr(importlib.import_module(module), name)
     want = eval(value, {"math": math})  # the table's value, written as a Python expression
@@ -90,7 +76,6 @@ def _float_constants(path: Path) -> list[tuple[int, float]]:
     ]
 
 
-@_ALLAN_PENDING
 def test_standard_gravity_and_the_allan_factor_are_never_written_again() -> None:
     """No 9.80665 or 0.664... literal in the package's code but the one definition
     (docstrings are strings, not float literals, and may state the value)."""

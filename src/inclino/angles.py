@@ -57,8 +57,9 @@ from .calibration.uncertainty import CalibratedAccelError
 from .errors import InputError
 from .flags import TiltFlag
 from .io.recording import Recording, SkipReport, iter_recording, sample_rate_hz
-from .noise.characterize import AllanModel
-from .sensor.model import BIAS_INSTABILITY_FACTOR, SensorModel
+from .noise.allan import BIAS_INSTABILITY_FACTOR
+from .noise.averaging import AllanModel
+from .sensor.model import SensorModel
 from .tilt import PitchFormula, pitch_derivatives, roll_derivatives, tilt, wrap_angle
 from .units import G_N_MPS2
 
@@ -163,7 +164,7 @@ class WindowNoise:
 
 def _has_density(model: SensorModel) -> bool:
     try:
-        model._density()
+        model.white_noise_density_g_per_rthz()
     except ValueError:
         return model.noise_density_g_per_rthz is not None
     return True
@@ -649,7 +650,7 @@ def _calibration_scale(cal: CalibrationResult | None) -> tuple[float, float]:
     if cal is None:
         return 1.0, 1.0
     to_g = 1.0 / G_N_MPS2 if cal.unit_out == "mps2" else 1.0
-    return to_g, cal.gravity * to_g
+    return to_g, cal.gravity_out * to_g
 
 
 def _notes(
@@ -708,7 +709,7 @@ def calibrated_chunk(
         if not state["checked"] and rec.n:
             norms = np.linalg.norm(a if keep is None else a[keep], axis=1)
             norm = float(np.median(norms)) if norms.size else 1.0
-            gravity_g = cal.gravity * to_g
+            gravity_g = cal.gravity_out * to_g
             if not 0.5 * gravity_g <= norm <= 2.0 * gravity_g:
                 raise InputError(
                     f"{rec.source}: calibrated, the median |a| is {norm:.4g} g, not about "

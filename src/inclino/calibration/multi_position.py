@@ -30,8 +30,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
+from ._estimator import EstimatorUnits, estimator_units
 from ._linear import UNEXCITED_VARIANCE_RATIO, fit_linear
-from .result import UNITS_IN, CalibrationResult, default_gravity, default_unit_out
+from .result import CalibrationResult
 from .static import StaticIntervals, detect_static
 
 __all__ = [
@@ -40,6 +41,7 @@ __all__ = [
     "calibrate_multi_position_search",
     "magnitude_jacobian",
     "magnitude_residual",
+    "multi_position_covariance",
     "MIN_INTERVALS",
 ]
 
@@ -61,11 +63,11 @@ def _unpack(theta: Array) -> tuple[Array, Array]:
     return theta[:3], u
 
 
-def magnitude_residual(theta: ArrayLike, means: ArrayLike, gravity: float) -> Array:
+def magnitude_residual(theta: ArrayLike, means: ArrayLike, gravity_out: float) -> Array:
     """|U (a_k - b)| - g for every interval, shape (K,), unit_out."""
     b, u = _unpack(np.asarray(theta, dtype=np.float64))
     w = (np.asarray(means, dtype=np.float64) - b) @ u.T
-    out: Array = np.linalg.norm(w, axis=1) - gravity
+    out: Array = np.linalg.norm(w, axis=1) - gravity_out
     return out
 
 
@@ -90,12 +92,31 @@ def _embed_covariance(cov9: Array) -> Array:
     return cov
 
 
+def multi_position_covariance(means: ArrayLike, variance: ArrayLike) -> Array:
+    """Covariance of [b, M row by row] (12, 12) the 9-parameter fit reports for a sensor
+    at its nominal calibration (b = 0, U = I), static interval means ``means`` (K, 3)
+    and per-axis variance of each mean ``variance`` (3,), both in unit_in (squared).
+
+    (J^T W J)^-1, J = :func:`magnitude_jacobian` at the nominal theta, W = 1 / var(|a_k|)
+    with var(|a_k|) = u_k^T diag(variance) u_k (first order, u_k = a_k); the Cramer-Rao
+    bound of the fit (module docstring), embedded in 12 x 12 with zeros for the fixed
+    lower triangle of M.
+    """
+    accel = np.asarray(means, dtype=np.float64)
+    var = np.asarray(variance, dtype=np.float64)
+    theta0 = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0])
+    jac = magnitude_jacobian(theta0, accel)  # (K, 9)
+    var_r = np.maximum((accel**2) @ var, 1e-30)  # |a| noise: u^T diag(var) u
+    cov9 = np.asarray(np.linalg.inv(jac.T @ (jac / var_r[:, None])), dtype=np.float64)
+    return _embed_covariance(cov9)
+
+
 def calibrate_multi_position(
     intervals: StaticIntervals,
     *,
     unit: str,
     unit_out: str | None = None,
-    gravity: float | None = None,
+    gravity_out: float | None = None,
     parameters: int = 9,
     reference: Array | None = None,
     loss: str = "soft_l1",
@@ -108,7 +129,7 @@ def calibrate_multi_position(
     intervals : StaticIntervals
         From :func:`~inclino.calibration.static.detect_static` (or built by hand: means,
         variances and sample ranges).
-    unit, unit_out, gravity
+    unit, unit_out, gravity_out
         As in :func:`~inclino.calibration.turntable.calibrate_turntable`.
     parameters : {9, 12}
         9: bias, scale and upper-triangular misalignment (the frame is the sensor's own,
@@ -127,12 +148,10 @@ def calibrate_multi_position(
         ``residual_rms``: RMS of |a_cal| - g over the intervals (unit_out);
         ``n_intervals``: K.
     """
-    if unit not in UNITS_IN:
-        raise InputError(f"unit must be one of {', '.join(UNITS_IN)}, got {unit!r}")
+    units = estimator_units(unit, unit_out, gravity_out)
     if parameters not in MIN_INTERVALS:
         raise InputError(f"parameters must be 9 or 12, got {parameters}")
-    u_out = unit_out or default_unit_out(unit)
-    g = default_gravity(u_out) if gravity is None else float(gravity)
+    g = units.gravity_out
     k = len(intervals)
     need = MIN_INTERVALS[parameters]
     if k < need:
@@ -151,23 +170,7 @@ def calibrate_multi_position(
                 "12 parameters need the true orientation of each interval (ref_pitch_deg, "
                 "ref_roll_deg): |M (a - b)| = g alone cannot see a rotation of M; use 9"
             )
-        ref = np.asarray(reference, dtype=np.float64)
-        floor = np.mean(intervals.variances / counts[:, None], axis=0)
-        fit = fit_linear(means, ref, gravity=g, noise_var_floor=floor)
-        cal = (means - fit.bias) @ fit.matrix.T
-        return CalibrationResult(
-            bias=fit.bias,
-            matrix=fit.matrix,
-            unit_in=unit,
-            unit_out=u_out,
-            method="multi-position",
-            gravity=g,
-            residual_rms=float(np.sqrt(np.mean((np.linalg.norm(cal, axis=1) - g) ** 2))),
-            parameter_covariance=fit.covariance,
-            n_samples=n_samples,
-            n_intervals=k,
-            warnings=fit.warnings,
-        )
+        return _full_matrix(intervals, np.asarray(reference, dtype=np.float64), units)
     if noise_std is None:
         pooled = np.sum(intervals.variances * (counts[:, None] - 1)) / max(
             3 * np.sum(counts - 1), 1
@@ -175,6 +178,51 @@ def calibrate_multi_position(
         sigma = float(np.sqrt(pooled))
     else:
         sigma = float(noise_std)
+    theta, cov9, resid, wt, prior_std = _fit_upper(means, counts, sigma, g, loss)
+    b, u = _unpack(theta)
+    return units.result(
+        "multi-position",
+        bias=b,
+        matrix=u,
+        residual_rms=float(np.sqrt(np.mean(resid**2))),
+        parameter_covariance=_embed_covariance(cov9),
+        n_samples=n_samples,
+        n_intervals=k,
+        warnings=_fit_warnings(cov9, prior_std, resid * wt),
+    )
+
+
+def _full_matrix(
+    intervals: StaticIntervals, reference: Array, units: EstimatorUnits
+) -> CalibrationResult:
+    """12 parameters: the linear least squares of the interval means on their reference
+    specific force (:mod:`inclino.calibration._linear`); residual RMS of |a_cal| - g."""
+    g = units.gravity_out
+    means = np.asarray(intervals.means, dtype=np.float64)
+    counts = np.asarray(intervals.counts, dtype=np.float64)
+    floor = np.mean(intervals.variances / counts[:, None], axis=0)
+    fit = fit_linear(means, reference, gravity_out=g, noise_var_floor=floor)
+    cal = (means - fit.bias) @ fit.matrix.T
+    return units.result(
+        "multi-position",
+        bias=fit.bias,
+        matrix=fit.matrix,
+        residual_rms=float(np.sqrt(np.mean((np.linalg.norm(cal, axis=1) - g) ** 2))),
+        parameter_covariance=fit.covariance,
+        n_samples=int(counts.sum()),
+        n_intervals=len(intervals),
+        warnings=fit.warnings,
+    )
+
+
+def _fit_upper(
+    means: Array, counts: Array, sigma: float, gravity_out: float, loss: str
+) -> tuple[Array, Array, Array, Array, Array]:
+    """9 parameters: the robust nonlinear least squares of the module docstring, with a
+    weak prior. Returns theta, its covariance (9, 9), the residuals |U (a_k - b)| - g (K,),
+    the weights sqrt(n_k) / sigma (K,) and the prior's std (9,)."""
+    k = means.shape[0]
+    g = gravity_out
     # Initial guess: centre of the readings, isotropic scale.
     b0 = 0.5 * (means.max(axis=0) + means.min(axis=0))
     s0 = float(np.median(np.linalg.norm(means - b0, axis=1))) / g
@@ -222,6 +270,13 @@ def calibrate_multi_position(
     dof = k - 9
     if chi2 > chi2_dist.ppf(0.99, dof):  # the model does not fit to the noise: say how much
         cov9 *= chi2 / dof
+    return theta, cov9, resid, wt, prior_std
+
+
+def _fit_warnings(cov9: Array, prior_std: Array, z: Array) -> tuple[str, ...]:
+    """The parameters the orientations do not excite (posterior variance near the prior's)
+    and the intervals beyond 5 sigma of |a| = g (``z``: weighted residuals, (K,))."""
+    k = z.shape[0]
     warnings: list[str] = []
     ratio = np.diag(cov9) / prior_std**2
     weak = [_NAMES[i] for i in np.flatnonzero(ratio > UNEXCITED_VARIANCE_RATIO)]
@@ -231,26 +286,13 @@ def calibrate_multi_position(
             "starting value and their std is the prior's; add orientations that point each "
             "axis up and down and in between"
         )
-    outliers = int(np.sum(np.abs(resid * wt) > 5.0))
+    outliers = int(np.sum(np.abs(z) > 5.0))
     if outliers:
         warnings.append(
             f"{outliers} of {k} intervals deviate from |a| = g by more than 5 sigma (not static, "
             "or a nonlinearity): the robust loss gave them less weight"
         )
-    b, u = _unpack(theta)
-    return CalibrationResult(
-        bias=b,
-        matrix=u,
-        unit_in=unit,
-        unit_out=u_out,
-        method="multi-position",
-        gravity=g,
-        residual_rms=float(np.sqrt(np.mean(resid**2))),
-        parameter_covariance=_embed_covariance(cov9),
-        n_samples=n_samples,
-        n_intervals=k,
-        warnings=tuple(warnings),
-    )
+    return tuple(warnings)
 
 
 def _unbiased_residual(res: CalibrationResult) -> float:

@@ -227,7 +227,7 @@ def _write_device_models(
         unit_in="g",
         unit_out="g",
         method="simulated",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=0.0,
         parameter_covariance=np.zeros((12, 12)),
         temperature=TemperatureModel(
@@ -246,7 +246,7 @@ def _write_device_models(
         unit_in="g",
         unit_out="g",
         method="simulated",
-        gravity=1.0,
+        gravity_out=1.0,
         residual_rms=0.0,
         parameter_covariance=np.zeros((12, 12)),
         temperature=est,

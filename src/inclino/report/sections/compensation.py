@@ -69,8 +69,8 @@ def _before_after(exp: ExperimentStudy, comp: CompensationStudy) -> list[Row]:
     for n, rec in exp.analyses.items():
         raw, done = rec.analysis.stats, comp.after[n].analysis.stats
         curves = (
-            ("pitch", raw.pitch_error_mean, done.pitch_error_mean),
-            ("roll", raw.roll_error_mean, done.roll_error_mean),
+            ("pitch", raw.pitch_error_mean_rad, done.pitch_error_mean_rad),
+            ("roll", raw.roll_error_mean_rad, done.roll_error_mean_rad),
         )
         for curve, before_rad, after_rad in curves:
             b = np.nanmax(np.abs(before_rad))
@@ -88,8 +88,8 @@ def _pitch_figure(exp: ExperimentStudy, comp: CompensationStudy) -> Figure:
     an_b, an_a = exp.analyses["paper-pitch"].analysis, comp.after["paper-pitch"].analysis
     x = np.rad2deg(an_b.stats.ref_pitch_rad)
     for an, label, color in ((an_b, "raw", "tab:red"), (an_a, "compensated", "tab:blue")):
-        y = np.rad2deg(an.stats.pitch_error_mean)
-        ci = np.rad2deg(an.stats.pitch_mean_ci)
+        y = np.rad2deg(an.stats.pitch_error_mean_rad)
+        ci = np.rad2deg(an.stats.pitch_mean_ci_rad)
         ax.errorbar(
             x,
             y,
@@ -117,8 +117,8 @@ def _pitch_figure(exp: ExperimentStudy, comp: CompensationStudy) -> Figure:
     ax.legend(fontsize=7)
     data: dict[str, Any] = {
         "pitch_deg": x.tolist(),
-        "raw_mean_deg": np.rad2deg(an_b.stats.pitch_error_mean).tolist(),
-        "compensated_mean_deg": np.rad2deg(an_a.stats.pitch_error_mean).tolist(),
+        "raw_mean_deg": np.rad2deg(an_b.stats.pitch_error_mean_rad).tolist(),
+        "compensated_mean_deg": np.rad2deg(an_a.stats.pitch_error_mean_rad).tolist(),
     }
     return Figure(
         "compensated-pitch",
