@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import click
@@ -18,25 +19,11 @@ __all__ = [
     "emit_json",
     "force_option",
     "format_table",
-    "time_backwards_note",
+    "json_option",
+    "option_group",
+    "replace_option",
     "relocated",
 ]
-
-
-def time_backwards_note(rec: Any, name: str, consequence: str) -> str | None:
-    """How many samples have a time ``t`` that does not increase (a clock reset, files
-    joined), with the first one, as one note; None if t always increases (or is absent)."""
-    t = getattr(rec, "t", None)
-    if t is None or t.size < 2:
-        return None
-    back = np.flatnonzero(~(np.diff(t) > 0))
-    if not back.size:
-        return None
-    i = int(back[0]) + 1
-    return (
-        f"{name}: time t does not increase {back.size} times (first: line {int(rec.row[i])}, "
-        f"t {t[i - 1]:.9g} -> {t[i]:.9g} s); {consequence}"
-    )
 
 
 def force_option(f: Any) -> Any:
@@ -45,6 +32,42 @@ def force_option(f: Any) -> Any:
     return click.option(
         "--force", is_flag=True, help="Replace the output if it exists (never an input)."
     )(f)
+
+
+def replace_option(what: str) -> Callable[[Any], Any]:
+    """``--force`` for a command that writes one named output: "Replace WHAT if it exists."."""
+    return click.option("--force", is_flag=True, help=f"Replace {what} if it exists.")
+
+
+def json_option(help: str = "Print JSON.") -> Callable[[Any], Any]:
+    """``--json`` (received as ``as_json``): JSON on stdout for scripts instead of tables."""
+    return click.option("--json", "as_json", is_flag=True, help=help)
+
+
+def option_group(
+    name: str, build: Callable[..., Any], options: Sequence[Callable[[Any], Any]]
+) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """A decorator adding ``options`` (click options, in the order of ``--help``) to a
+    command, which receives them as one keyword argument ``name`` = ``build(**values)``
+    (the options' own parameter names as keywords)."""
+
+    def decorate(fn: Callable[..., Any]) -> Callable[..., Any]:
+        dests: list[str] = []
+
+        @functools.wraps(fn)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            kwargs[name] = build(**{d: kwargs.pop(d) for d in dests})
+            return fn(*args, **kwargs)
+
+        params = getattr(wrapper, "__click_params__", [])
+        before = len(params)
+        out: Callable[..., Any] = wrapper
+        for opt in reversed(options):
+            out = opt(out)
+        dests.extend(str(p.name) for p in getattr(out, "__click_params__", [])[before:])
+        return out
+
+    return decorate
 
 
 def relocated(paths: Sequence[Any], tmp: Any, final: Any) -> list[Any]:

@@ -1,16 +1,26 @@
-"""Options shared by ``inclino select``, ``requirements`` and ``budget`` (parsing only)."""
+"""Option groups shared by ``inclino select``, ``requirements`` and ``budget`` (parsing
+only): the envelope (received as one :class:`EnvelopeArgs`), the target accuracy, and the
+output bandwidth and averaging of the reading."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any, TypeVar
+from dataclasses import dataclass
+from typing import Any
 
 import click
 
-__all__ = ["TemperatureRange", "envelope_options"]
+from ..design.budget import Envelope
+from ._options import option_group
 
-F = TypeVar("F", bound=Callable[..., Any])
+__all__ = [
+    "EnvelopeArgs",
+    "TemperatureRange",
+    "accuracy_option",
+    "envelope_options",
+    "output_rate_options",
+]
 
 
 class TemperatureRange(click.ParamType):  # type: ignore[type-arg]
@@ -37,9 +47,37 @@ class TemperatureRange(click.ParamType):  # type: ignore[type-arg]
         return nums[0], nums[1]
 
 
-def envelope_options(f: F) -> F:
-    """--pitch-range, --roll-range, --temperature, --confidence, --combine, --formula."""
-    options = [
+@dataclass(frozen=True)
+class EnvelopeArgs:
+    """What the envelope options said: ranges in degrees and degC, as typed."""
+
+    pitch_range_deg: float
+    roll_range_deg: float
+    temperature_c: tuple[float, float]
+    confidence: float
+    combine: str
+    pitch_formula: str
+
+    def envelope(self) -> Envelope:
+        """The :class:`~inclino.design.budget.Envelope` (radians) these ranges state."""
+        return Envelope(
+            pitch_max_rad=math.radians(self.pitch_range_deg),
+            roll_max_rad=math.radians(self.roll_range_deg),
+            temperature_min_c=self.temperature_c[0],
+            temperature_max_c=self.temperature_c[1],
+        )
+
+    def describe(self) -> str:
+        """``|pitch| <= P deg, |roll| <= R deg``."""
+        return f"|pitch| <= {self.pitch_range_deg:g} deg, |roll| <= {self.roll_range_deg:g} deg"
+
+
+#: --pitch-range, --roll-range, --temperature, --confidence, --combine, --formula, received
+#: as ``envelope`` (an :class:`EnvelopeArgs`).
+envelope_options = option_group(
+    "envelope",
+    EnvelopeArgs,
+    [
         click.option(
             "--pitch-range",
             "pitch_range_deg",
@@ -85,7 +123,36 @@ def envelope_options(f: F) -> F:
             show_default=True,
             help="Pitch formula of the instrument (asin: paper Eq. 3).",
         ),
-    ]
-    for opt in reversed(options):
-        f = opt(f)
-    return f
+    ],
+)
+
+#: ``--accuracy DEG`` (received as ``accuracy_deg``): the target of select and requirements.
+accuracy_option = click.option(
+    "--accuracy",
+    "accuracy_deg",
+    type=click.FloatRange(0, min_open=True),
+    required=True,
+    help="Target: pitch and roll error both within DEG.",
+)
+
+
+def output_rate_options(
+    *, bandwidth_help: str, averaging_help: str, upper: float | None = None
+) -> Callable[[Any], Any]:
+    """``--bandwidth HZ`` and ``--averaging S`` (received as ``bandwidth_hz`` and
+    ``averaging_s``, None when not given), each > 0 and at most ``upper``."""
+    bandwidth = click.option(
+        "--bandwidth",
+        "bandwidth_hz",
+        type=click.FloatRange(0, upper, min_open=True),
+        default=None,
+        help=bandwidth_help,
+    )
+    averaging = click.option(
+        "--averaging",
+        "averaging_s",
+        type=click.FloatRange(0, upper, min_open=True),
+        default=None,
+        help=averaging_help,
+    )
+    return lambda f: bandwidth(averaging(f))

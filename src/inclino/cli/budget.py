@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import click
 
 from ..assumptions import Assumptions
-from ..design.budget import Envelope, error_budget, plot_budget
+from ..design.budget import error_budget, plot_budget
 from ..io.atomic import atomic_path, check_output
 from ..sensor.io import load_sensor
-from ._options import emit_json, format_table
-from ._sensor_options import envelope_options
+from ._options import emit_json, format_table, json_option, replace_option
+from ._sensor_options import EnvelopeArgs, envelope_options, output_rate_options
 
 __all__ = ["command"]
 
@@ -32,19 +31,10 @@ _COLUMNS = (
     help="A catalog part's name or a sensor-model file.",
 )
 @envelope_options
-@click.option(
-    "--bandwidth",
-    "bandwidth_hz",
-    type=click.FloatRange(0, 1e9, min_open=True),
-    default=None,
-    help="Output bandwidth (Hz).",
-)
-@click.option(
-    "--averaging",
-    "averaging_s",
-    type=click.FloatRange(0, 1e9, min_open=True),
-    default=None,
-    help="The MCU averages its samples over S seconds.",
+@output_rate_options(
+    bandwidth_help="Output bandwidth (Hz).",
+    averaging_help="The MCU averages its samples over S seconds.",
+    upper=1e9,
 )
 @click.option(
     "--adc-bits",
@@ -65,16 +55,11 @@ _COLUMNS = (
     is_flag=True,
     help="Also list how every figure of the part became a model term.",
 )
-@click.option("--force", is_flag=True, help="Replace --figure if it exists.")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON.")
+@replace_option("--figure")
+@json_option()
 def command(
     sensor: str,
-    pitch_range_deg: float,
-    roll_range_deg: float,
-    temperature_c: tuple[float, float],
-    confidence: float,
-    combine: str,
-    pitch_formula: str,
+    envelope: EnvelopeArgs,
     bandwidth_hz: float | None,
     averaging_s: float | None,
     adc_bits: int | None,
@@ -89,29 +74,24 @@ def command(
         check_output(figure_path, force=force, inputs=(sensor,))
     options = {"bandwidth_hz": bandwidth_hz, "averaging_s": averaging_s, "adc_bits": adc_bits}
     model = load_sensor(sensor, **{k: v for k, v in options.items() if v is not None})
-    envelope = Envelope(
-        pitch_max_rad=math.radians(pitch_range_deg),
-        roll_max_rad=math.radians(roll_range_deg),
-        temperature_min_c=temperature_c[0],
-        temperature_max_c=temperature_c[1],
+    pitch_formula, temperature_c = envelope.pitch_formula, envelope.temperature_c
+    budget = error_budget(
+        model,
+        envelope.envelope(),
+        confidence=envelope.confidence,
+        pitch_formula=pitch_formula,  # type: ignore[arg-type]
     )
-    budget = error_budget(model, envelope, confidence=confidence, pitch_formula=pitch_formula)  # type: ignore[arg-type]
     if figure_path is not None:
         with atomic_path(figure_path, force=force, inputs=(sensor,)) as tmp:
             plot_budget(budget, str(tmp))
     data = budget.to_dict()
     assumed = Assumptions.of_model(
         model,
-        method=f"error budget, {combine} case, noise at k = {budget.k:.2f}",
+        method=f"error budget, {envelope.combine} case, noise at k = {budget.k:.2f}",
         pitch_formula=pitch_formula,
         error_sign="magnitude (every term at its worst sign; measured - true)",
         temperature_c=temperature_c,
-        extra=(
-            (
-                "envelope",
-                f"|pitch| <= {pitch_range_deg:g} deg, |roll| <= {roll_range_deg:g} deg",
-            ),
-        ),
+        extra=(("envelope", envelope.describe()),),
     )
     data["assumptions"] = assumed.to_dict()
     if show_notes or as_json:
@@ -137,8 +117,8 @@ def command(
         }
     )
     click.echo(
-        f"{model.name}: |pitch| <= {pitch_range_deg:g} deg, |roll| <= {roll_range_deg:g}"
-        f" deg, {temperature_c[0]:g}..{temperature_c[1]:g} degC, noise at k = "
+        f"{model.name}: {envelope.describe()}, "
+        f"{temperature_c[0]:g}..{temperature_c[1]:g} degC, noise at k = "
         f"{budget.k:.2f}, {pitch_formula} pitch; dominant: {budget.dominant()}"
     )
     for line in assumed.lines():

@@ -6,50 +6,23 @@ import math
 
 import click
 
-from ..design.budget import Envelope
 from ..design.selection import requirements
-from ._options import emit_json
-from ._sensor_options import envelope_options
+from ._options import emit_json, json_option
+from ._sensor_options import EnvelopeArgs, accuracy_option, envelope_options, output_rate_options
 
 __all__ = ["command"]
 
 
 @click.command("requirements")
 @envelope_options
-@click.option(
-    "--accuracy",
-    "accuracy_deg",
-    type=click.FloatRange(0, min_open=True),
-    required=True,
-    help="Target: pitch and roll error both within DEG.",
+@accuracy_option
+@output_rate_options(
+    bandwidth_help="Express the noise limit as a density at this bandwidth (Hz).",
+    averaging_help="... or for readings averaged over S seconds.",
 )
-@click.option(
-    "--bandwidth",
-    "bandwidth_hz",
-    type=click.FloatRange(0, min_open=True),
-    default=None,
-    help="Express the noise limit as a density at this bandwidth (Hz).",
-)
-@click.option(
-    "--averaging",
-    "averaging_s",
-    type=click.FloatRange(0, min_open=True),
-    default=None,
-    help="... or for readings averaged over S seconds.",
-)
-@click.option(
-    "--json",
-    "as_json",
-    is_flag=True,
-    help="Print JSON: {bias_g, noise_g, scale_error, misalignment_rad, ...}.",
-)
+@json_option("Print JSON: {bias_g, noise_g, scale_error, misalignment_rad, ...}.")
 def command(
-    pitch_range_deg: float,
-    roll_range_deg: float,
-    temperature_c: tuple[float, float],
-    confidence: float,
-    combine: str,
-    pitch_formula: str,
+    envelope: EnvelopeArgs,
     accuracy_deg: float,
     bandwidth_hz: float | None,
     averaging_s: float | None,
@@ -63,18 +36,12 @@ def command(
     the confidence's k sigma. Bias and scale limits are totals: the initial error plus its
     drift anywhere in the --temperature range.
     """
-    envelope = Envelope(
-        pitch_max_rad=math.radians(pitch_range_deg),
-        roll_max_rad=math.radians(roll_range_deg),
-        temperature_min_c=temperature_c[0],
-        temperature_max_c=temperature_c[1],
-    )
     req = requirements(
-        envelope,
+        envelope.envelope(),
         math.radians(accuracy_deg),
-        confidence=confidence,
-        combine=combine,  # type: ignore[arg-type]
-        pitch_formula=pitch_formula,  # type: ignore[arg-type]
+        confidence=envelope.confidence,
+        combine=envelope.combine,  # type: ignore[arg-type]
+        pitch_formula=envelope.pitch_formula,  # type: ignore[arg-type]
         bandwidth_hz=bandwidth_hz,
         averaging_s=averaging_s,
     )
@@ -84,9 +51,8 @@ def command(
         return
     sh = req.shared
     click.echo(
-        f"target {accuracy_deg:g} deg over |pitch| <= {pitch_range_deg:g} deg, "
-        f"|roll| <= {roll_range_deg:g} deg; {combine} case, noise at {confidence:g}; "
-        f"{pitch_formula} pitch"
+        f"target {accuracy_deg:g} deg over {envelope.describe()}; {envelope.combine} case, "
+        f"noise at {envelope.confidence:g}; {envelope.pitch_formula} pitch"
     )
     click.echo(f"{'term':<14}{'alone':>14}{'all four':>14}")
     click.echo(f"{'bias':<14}{req.bias_g * 1e3:>11.3f} mg{sh['bias_g'] * 1e3:>11.3f} mg")
@@ -101,8 +67,9 @@ def command(
     if req.noise_density_ug_per_rthz is not None:
         click.echo(f"noise alone as a density: {req.noise_density_ug_per_rthz:.1f} ug/sqrt(Hz)")
     click.echo(f"all four together predict {sh['combined_error_deg']:.4f} deg")
-    if temperature_c[0] != temperature_c[1]:
+    t_min, t_max = envelope.temperature_c
+    if t_min != t_max:
         click.echo(
             f"bias and scale limits are totals at every temperature of "
-            f"{temperature_c[0]:g}..{temperature_c[1]:g} degC (initial error plus drift)"
+            f"{t_min:g}..{t_max:g} degC (initial error plus drift)"
         )

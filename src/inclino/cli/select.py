@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
 import click
 
 from ..assumptions import Assumptions
-from ..calibration import CalibrationResult
-from ..design.budget import Envelope
+from ..design.candidates import AssumedCalibration, assumed_calibration, candidate_parts
 from ..design.selection import (
     CALIBRATION_METHODS,
     DEFAULT_DWELL_S,
@@ -21,11 +20,15 @@ from ..design.selection import (
     select_parts,
 )
 from ..errors import InputError
-from ..sensor.catalog import BUDGET_FIGURES, PartSpec, load_catalog
-from ..sensor.io import load_sensor
-from ..sensor.model import SensorModel
-from ._options import emit_json, format_table
-from ._sensor_options import TemperatureRange, envelope_options
+from ..sensor.catalog import BUDGET_FIGURES
+from ._options import emit_json, format_table, option_group
+from ._sensor_options import (
+    EnvelopeArgs,
+    TemperatureRange,
+    accuracy_option,
+    envelope_options,
+    output_rate_options,
+)
 
 __all__ = ["command"]
 
@@ -49,106 +52,162 @@ def _deg(x: float) -> str:
     return "> 90" if x > 90.0 else f"{x:.4f}"
 
 
+@dataclass(frozen=True)
+class CalibrationOptions:
+    """What the calibration options said (degrees as typed; None: not given)."""
+
+    calibrated: bool
+    calibration_file: str | None
+    calibration_method: str | None
+    calibration_temperature_c: tuple[float, float] | None
+    temperature_residual: float | None
+    dwell_s: float | None
+    reference_accuracy_deg: float | None
+    residual_bias_g: float | None
+    residual_scale: float | None
+    residual_misalignment_deg: float | None
+
+    def assumed(self) -> AssumedCalibration:
+        """The calibration stated (:func:`inclino.design.candidates.assumed_calibration`);
+        two ways of stating it at once are refused."""
+        fixed = (self.residual_bias_g, self.residual_scale, self.residual_misalignment_deg)
+        if self.temperature_residual is not None and self.calibration_temperature_c is None:
+            raise InputError("--temperature-residual needs --calibration-temperature MIN:MAX")
+        plan_opts = (
+            self.calibration_method,
+            self.dwell_s,
+            self.reference_accuracy_deg,
+            self.calibration_temperature_c,
+            self.temperature_residual,
+        )
+        chosen = [
+            name
+            for name, given in (
+                ("--calibration", self.calibration_file is not None),
+                (
+                    "--calibration-method/--calibration-temperature/--dwell/--reference-accuracy",
+                    any(v is not None for v in plan_opts),
+                ),
+                ("--residual-*", any(v is not None for v in fixed)),
+            )
+            if given
+        ]
+        if len(chosen) > 1:
+            raise InputError(f"give one way of stating the calibration, not {' and '.join(chosen)}")
+
+        def rad(deg: float | None) -> float | None:
+            return None if deg is None else math.radians(deg)
+
+        return assumed_calibration(
+            calibrated=self.calibrated,
+            calibration_file=self.calibration_file,
+            method=self.calibration_method,
+            temperature_c=self.calibration_temperature_c,
+            temperature_residual=self.temperature_residual,
+            dwell_s=self.dwell_s,
+            reference_accuracy_rad=rad(self.reference_accuracy_deg),
+            residual_bias_g=self.residual_bias_g,
+            residual_scale=self.residual_scale,
+            residual_misalignment_rad=rad(self.residual_misalignment_deg),
+        )
+
+
+#: --calibrated, --calibration, --calibration-method, --calibration-temperature,
+#: --temperature-residual, --dwell, --reference-accuracy, --residual-bias, --residual-scale,
+#: --residual-misalignment: received as ``calibration`` (a :class:`CalibrationOptions`).
+calibration_options = option_group(
+    "calibration",
+    CalibrationOptions,
+    [
+        click.option(
+            "--calibrated",
+            is_flag=True,
+            help="Assume bias, scale and misalignment calibrated: what is left is the "
+            "calibration's own uncertainty (--calibration, --calibration-method; "
+            "default a six-position calibration with each part's noise).",
+        ),
+        click.option(
+            "--calibration",
+            "calibration_file",
+            type=click.Path(dir_okay=False),
+            default=None,
+            metavar="CAL.json",
+            help="The parameter covariance of this calibration (inclino calibrate --out) "
+            "is what is left, for every part. Implies --calibrated.",
+        ),
+        click.option(
+            "--calibration-method",
+            type=click.Choice(list(CALIBRATION_METHODS)),
+            default=None,
+            help="Predict the calibration's uncertainty from each part's own noise for this "
+            "procedure (default six-position). Implies --calibrated.",
+        ),
+        click.option(
+            "--calibration-temperature",
+            "calibration_temperature_c",
+            type=TemperatureRange(),
+            default=None,
+            help="The calibration is repeated over MIN:MAX (degC) and a linear temperature model "
+            "fitted (inclino calibrate --temperature-degree 1): inside it only "
+            "--temperature-residual of the datasheet's drift is left. Implies --calibrated.",
+        ),
+        click.option(
+            "--temperature-residual",
+            type=click.FloatRange(0, 1),
+            default=None,
+            help="With --calibration-temperature: fraction of the datasheet's bias and scale drift "
+            f"the temperature model leaves [default: {DEFAULT_TEMPERATURE_RESIDUAL:g}, assumed].",
+        ),
+        click.option(
+            "--dwell",
+            "dwell_s",
+            type=click.FloatRange(0, min_open=True),
+            default=None,
+            help=f"With --calibration-method: seconds at rest per position [default: {DEFAULT_DWELL_S:g}].",
+        ),
+        click.option(
+            "--reference-accuracy",
+            "reference_accuracy_deg",
+            type=click.FloatRange(0),
+            default=None,
+            help="With --calibration-method: 1 sd of each reference orientation (deg) "
+            f"[default: {math.degrees(DEFAULT_REFERENCE_ACCURACY_RAD):g}].",
+        ),
+        click.option(
+            "--residual-bias",
+            "residual_bias_g",
+            type=click.FloatRange(0),
+            default=None,
+            help="Override: fixed residual bias (g, each axis, worst sign) instead of the "
+            f"calibration's uncertainty [{_RESIDUALS.bias_g:g} when another residual "
+            "is given]. Implies --calibrated.",
+        ),
+        click.option(
+            "--residual-scale",
+            type=click.FloatRange(0),
+            default=None,
+            help=f"Override: fixed residual scale error (fraction) [{_RESIDUALS.scale_error:g}].",
+        ),
+        click.option(
+            "--residual-misalignment",
+            "residual_misalignment_deg",
+            type=click.FloatRange(0),
+            default=None,
+            help="Override: fixed residual misalignment (deg, each off-diagonal entry) "
+            f"[{math.degrees(_RESIDUALS.misalignment_rad):.4g}].",
+        ),
+    ],
+)
+
+
 @click.command("select")
 @envelope_options
-@click.option(
-    "--accuracy",
-    "accuracy_deg",
-    type=click.FloatRange(0, min_open=True),
-    required=True,
-    help="Target: pitch and roll error both within DEG.",
+@accuracy_option
+@output_rate_options(
+    bandwidth_help="Output bandwidth (Hz; default 50, clipped to each part's).",
+    averaging_help="The MCU averages its samples over S seconds.",
 )
-@click.option(
-    "--bandwidth",
-    "bandwidth_hz",
-    type=click.FloatRange(0, min_open=True),
-    default=None,
-    help="Output bandwidth (Hz; default 50, clipped to each part's).",
-)
-@click.option(
-    "--averaging",
-    "averaging_s",
-    type=click.FloatRange(0, min_open=True),
-    default=None,
-    help="The MCU averages its samples over S seconds.",
-)
-@click.option(
-    "--calibrated",
-    is_flag=True,
-    help="Assume bias, scale and misalignment calibrated: what is left is the "
-    "calibration's own uncertainty (--calibration, --calibration-method; "
-    "default a six-position calibration with each part's noise).",
-)
-@click.option(
-    "--calibration",
-    "calibration_file",
-    type=click.Path(dir_okay=False),
-    default=None,
-    metavar="CAL.json",
-    help="The parameter covariance of this calibration (inclino calibrate --out) "
-    "is what is left, for every part. Implies --calibrated.",
-)
-@click.option(
-    "--calibration-method",
-    type=click.Choice(list(CALIBRATION_METHODS)),
-    default=None,
-    help="Predict the calibration's uncertainty from each part's own noise for this "
-    "procedure (default six-position). Implies --calibrated.",
-)
-@click.option(
-    "--calibration-temperature",
-    "calibration_temperature_c",
-    type=TemperatureRange(),
-    default=None,
-    help="The calibration is repeated over MIN:MAX (degC) and a linear temperature model "
-    "fitted (inclino calibrate --temperature-degree 1): inside it only "
-    "--temperature-residual of the datasheet's drift is left. Implies --calibrated.",
-)
-@click.option(
-    "--temperature-residual",
-    type=click.FloatRange(0, 1),
-    default=None,
-    help="With --calibration-temperature: fraction of the datasheet's bias and scale drift "
-    f"the temperature model leaves [default: {DEFAULT_TEMPERATURE_RESIDUAL:g}, assumed].",
-)
-@click.option(
-    "--dwell",
-    "dwell_s",
-    type=click.FloatRange(0, min_open=True),
-    default=None,
-    help=f"With --calibration-method: seconds at rest per position [default: {DEFAULT_DWELL_S:g}].",
-)
-@click.option(
-    "--reference-accuracy",
-    "reference_accuracy_deg",
-    type=click.FloatRange(0),
-    default=None,
-    help="With --calibration-method: 1 sd of each reference orientation (deg) "
-    f"[default: {math.degrees(DEFAULT_REFERENCE_ACCURACY_RAD):g}].",
-)
-@click.option(
-    "--residual-bias",
-    "residual_bias_g",
-    type=click.FloatRange(0),
-    default=None,
-    help="Override: fixed residual bias (g, each axis, worst sign) instead of the "
-    f"calibration's uncertainty [{_RESIDUALS.bias_g:g} when another residual "
-    "is given]. Implies --calibrated.",
-)
-@click.option(
-    "--residual-scale",
-    type=click.FloatRange(0),
-    default=None,
-    help=f"Override: fixed residual scale error (fraction) [{_RESIDUALS.scale_error:g}].",
-)
-@click.option(
-    "--residual-misalignment",
-    "residual_misalignment_deg",
-    type=click.FloatRange(0),
-    default=None,
-    help="Override: fixed residual misalignment (deg, each off-diagonal entry) "
-    f"[{math.degrees(_RESIDUALS.misalignment_rad):.4g}].",
-)
+@calibration_options
 @click.option(
     "--missing",
     type=click.Choice(["unknown", "zero"]),
@@ -179,25 +238,11 @@ def _deg(x: float) -> str:
     "dominant_term, ...}.",
 )
 def command(
-    pitch_range_deg: float,
-    roll_range_deg: float,
-    temperature_c: tuple[float, float],
-    confidence: float,
-    combine: str,
-    pitch_formula: str,
+    envelope: EnvelopeArgs,
     accuracy_deg: float,
     bandwidth_hz: float | None,
     averaging_s: float | None,
-    calibrated: bool,
-    calibration_file: str | None,
-    calibration_method: str | None,
-    calibration_temperature_c: tuple[float, float] | None,
-    temperature_residual: float | None,
-    dwell_s: float | None,
-    reference_accuracy_deg: float | None,
-    residual_bias_g: float | None,
-    residual_scale: float | None,
-    residual_misalignment_deg: float | None,
+    calibration: CalibrationOptions,
     missing: str,
     adc_bits: int,
     part_names: tuple[str, ...],
@@ -211,47 +256,25 @@ def command(
     datasheet lacks is counted as 0 and listed: such a part gets "cannot tell" rather than
     "meets" unless --missing zero.
     """
-    catalog = load_catalog()
-    parts: list[PartSpec | SensorModel] = []
-    for name in part_names:
-        if name.lower().endswith(".toml") or Path(name).is_file():
-            parts.append(load_sensor(name))
-        else:
-            parts.append(catalog.get(name))
-    if not part_names:
-        parts = list(catalog.values())
-    envelope = Envelope(
-        pitch_max_rad=math.radians(pitch_range_deg),
-        roll_max_rad=math.radians(roll_range_deg),
-        temperature_min_c=temperature_c[0],
-        temperature_max_c=temperature_c[1],
+    parts = candidate_parts(part_names)
+    assumed_cal = calibration.assumed()
+    calibrated, cal_text = assumed_cal.calibrated, assumed_cal.description
+    confidence, combine, pitch_formula = (
+        envelope.confidence,
+        envelope.combine,
+        envelope.pitch_formula,
     )
-    residuals, calibration, cal_text = _calibration_choice(
-        calibration_file,
-        calibration_method,
-        calibration_temperature_c,
-        temperature_residual,
-        dwell_s,
-        reference_accuracy_deg,
-        residual_bias_g,
-        residual_scale,
-        residual_misalignment_deg,
-    )
-    calibrated = calibrated or residuals is not None or calibration is not None
-    if calibrated and residuals is None and calibration is None:
-        calibration = CalibrationPlan()
-        cal_text = calibration.describe()
     ranked = select_parts(
         parts,
-        envelope,
+        envelope.envelope(),
         math.radians(accuracy_deg),
         confidence=confidence,
         combine=combine,  # type: ignore[arg-type]
         bandwidth_hz=bandwidth_hz,
         averaging_s=averaging_s,
         calibrated=calibrated,
-        residuals=residuals,
-        calibration=calibration,
+        residuals=assumed_cal.residuals,
+        calibration=assumed_cal.calibration,
         pitch_formula=pitch_formula,  # type: ignore[arg-type]
         missing=missing,  # type: ignore[arg-type]
         part_options={"adc_bits": adc_bits},
@@ -271,17 +294,14 @@ def command(
         bandwidth_hz=bandwidth_hz or 50.0,
         averaging_s=averaging_s,
         bits=adc_bits,
-        temperature_c=temperature_c,
+        temperature_c=envelope.temperature_c,
         calibration=cal_text if calibrated else "none",
         assumed=(
             f"bandwidth {bandwidth_hz or 50:g} Hz clipped to each part's; an analog part "
             f"read by a {adc_bits}-bit A/D converter (bits: of that converter)",
         ),
         extra=(
-            (
-                "envelope",
-                f"|pitch| <= {pitch_range_deg:g} deg, |roll| <= {roll_range_deg:g} deg",
-            ),
+            ("envelope", envelope.describe()),
             ("target", f"{accuracy_deg:g} deg, pitch and roll"),
             ("missing figures", "each part's row names them (a term of 0)"),
         ),
@@ -328,86 +348,8 @@ def command(
             + (
                 "; the predicted calibration uncertainty rests on the part's noise, "
                 "which a part lacking it cannot tell"
-                if isinstance(calibration, CalibrationPlan)
+                if isinstance(assumed_cal.calibration, CalibrationPlan)
                 else ""
             )
             + "."
         )
-
-
-def _calibration_choice(
-    calibration_file: str | None,
-    calibration_method: str | None,
-    calibration_temperature_c: tuple[float, float] | None,
-    temperature_residual: float | None,
-    dwell_s: float | None,
-    reference_accuracy_deg: float | None,
-    residual_bias_g: float | None,
-    residual_scale: float | None,
-    residual_misalignment_deg: float | None,
-) -> tuple[CalibrationResiduals | None, CalibrationResult | CalibrationPlan | None, str]:
-    """The calibration the options state: fixed residuals, a file, a plan, or none."""
-    fixed = (residual_bias_g, residual_scale, residual_misalignment_deg)
-    if temperature_residual is not None and calibration_temperature_c is None:
-        raise InputError("--temperature-residual needs --calibration-temperature MIN:MAX")
-    plan_opts = (
-        calibration_method,
-        dwell_s,
-        reference_accuracy_deg,
-        calibration_temperature_c,
-        temperature_residual,
-    )
-    chosen = [
-        name
-        for name, given in (
-            ("--calibration", calibration_file is not None),
-            (
-                "--calibration-method/--calibration-temperature/--dwell/--reference-accuracy",
-                any(v is not None for v in plan_opts),
-            ),
-            ("--residual-*", any(v is not None for v in fixed)),
-        )
-        if given
-    ]
-    if len(chosen) > 1:
-        raise InputError(f"give one way of stating the calibration, not {' and '.join(chosen)}")
-    if any(v is not None for v in fixed):
-        res = CalibrationResiduals(
-            bias_g=_RESIDUALS.bias_g if residual_bias_g is None else residual_bias_g,
-            scale_error=_RESIDUALS.scale_error if residual_scale is None else residual_scale,
-            misalignment_rad=(
-                _RESIDUALS.misalignment_rad
-                if residual_misalignment_deg is None
-                else math.radians(residual_misalignment_deg)
-            ),
-        )
-        text = (
-            f"fixed residuals (worst sign): bias {res.bias_g:g} g, scale {res.scale_error:g},"
-            f" misalignment {math.degrees(res.misalignment_rad):.4g} deg"
-        )
-        return res, None, text
-    if calibration_file is not None:
-        cal = CalibrationResult.load(calibration_file)
-        return (
-            None,
-            cal,
-            (f"the parameter covariance of {calibration_file} ({cal.method}, k sigma)"),
-        )
-    if any(v is not None for v in plan_opts):
-        plan = CalibrationPlan(
-            method=calibration_method or "six-position",
-            dwell_s=DEFAULT_DWELL_S if dwell_s is None else dwell_s,
-            reference_accuracy_rad=(
-                DEFAULT_REFERENCE_ACCURACY_RAD
-                if reference_accuracy_deg is None
-                else math.radians(reference_accuracy_deg)
-            ),
-            temperature_c=calibration_temperature_c,
-            temperature_residual=(
-                DEFAULT_TEMPERATURE_RESIDUAL
-                if temperature_residual is None
-                else temperature_residual
-            ),
-        )
-        return None, plan, plan.describe()
-    return None, None, ""
