@@ -7,7 +7,6 @@ figure and the JSON into ``--out``, and answer the averaging question at an atti
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -16,45 +15,16 @@ import click
 import numpy as np
 
 from ..errors import InputError
-from ..io.atomic import atomic_folder, check_output_folder, write_text_atomic
+from ..io.atomic import check_output_folder
 from ..io.jsonio import json_safe
-from ..noise.characterize import (
-    MIN_STATIC_S,
-    MIN_STATIC_SAMPLES,
-    AllanModel,
-    Characterization,
-    StaticSegments,
-    averaging_curve,
-    averaging_time_for,
-    characterize,
-    find_static_segments,
-)
-from ..units import UG_PER_G, deg_to_rad, rad_to_deg
-from ._options import emit_json, force_option, format_table, relocated, time_backwards_note
+from ..noise.characterize import MIN_STATIC_S, Characterization
+from ..noise.recording import NoiseStudy, StaticReadings, characterize_readings
+from ..noise.recording import read_static_segments as read_static_readings
+from ..units import UG_PER_G, rad_to_deg
+from ._options import emit_json, force_option, format_table
+from ._recording_options import parse_columns
 
 __all__ = ["command", "read_static_segments"]
-
-
-def _split_at_gaps(n: int, row: np.ndarray, t: np.ndarray | None, rate_hz: float) -> list[slice]:
-    """Contiguous runs of samples: a skipped row, a time step > 1.5 / rate, or time that
-    does not increase (a clock reset, a joined file) starts a new one."""
-    breaks = np.diff(row) != 1
-    if t is not None and n > 1:
-        dt = np.diff(t)
-        breaks |= (dt > 1.5 / rate_hz) | ~(dt > 0)
-    edges = np.concatenate(([0], np.flatnonzero(breaks) + 1, [n]))
-    return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
-
-
-#: Largest sampling rate a recording can state (a 1 MHz logger): beyond it, a typo.
-_MAX_RATE_HZ = 1e6
-
-
-def _rate_of(rec: Any, rate_hz: float | None) -> float:
-    """The recording's rate: :func:`inclino.io.recording.sample_rate_hz` (the one rule)."""
-    from ..io.recording import sample_rate_hz
-
-    return sample_rate_hz(rec, rate_hz)
 
 
 def read_static_segments(
@@ -70,117 +40,37 @@ def read_static_segments(
     min_static_s: float = MIN_STATIC_S,
     time_column: str | None = None,
     header: bool = True,
-) -> tuple[list[np.ndarray], list[np.ndarray] | None, float, str, StaticSegments | None]:
-    """The static segments of a recording: readings (g), temperatures, rate (Hz), a
-    description, and what the static detection found (None with ``sections``).
-
-    ``sections`` is a JSON file ``{"name": {"start": i, "end": j}, ...}`` of sample
-    indices (end exclusive); ``use`` a comma-separated subset of its names. Without it, the
-    static segments are found (:func:`inclino.noise.characterize.find_static_segments`), none
-    shorter than ``min_static_s``; given sections are taken as static, their runs of fewer
-    than MIN_STATIC_SAMPLES samples left out. No segment left is an error.
-    """
-    from ..io.recording import max_rows_in_memory, read_recording
-    from ._recording_options import parse_columns
-
-    rec = read_recording(  # the Allan deviation needs every sample: held, up to a limit
+) -> tuple[list[np.ndarray], list[np.ndarray] | None, float, str, Any]:
+    """:func:`inclino.noise.recording.read_static_segments` from the options as typed
+    (``columns`` and ``use`` comma-separated), as (segments, temperatures, rate, description,
+    found); the skipped fill values said on stderr."""
+    readings = _read(
         path,
-        max_rows=max_rows_in_memory(),
         unit=unit,
         counts_per_g=counts_per_g,
-        accel_columns=parse_columns(columns),
+        rate_hz=rate_hz,
+        columns=columns,
+        sections=sections,
+        use=use,
+        init_static_s=init_static_s,
+        min_static_s=min_static_s,
         time_column=time_column,
         header=header,
     )
-    rate = _rate_of(rec, rate_hz)
-    zero = np.all(rec.accel == 0.0, axis=1)
-    zero_note = None
-    if zero.any():  # a logger's fill value, never a reading at rest: a gap, counted
-        # Said once the segments are read (an error after it stays one line).
-        zero_note = (
-            f"inclino: {path.name}: {int(zero.sum())} rows skipped: ax, ay, az all "
-            f"exactly 0 (a fill value; first: line {int(rec.row[int(np.argmax(zero))])})"
-        )
-        from dataclasses import replace
+    r = readings
+    return r.segments_g, r.temperatures_c, r.rate_hz, r.description, r.found
 
-        keep = ~zero
-        rec = replace(
-            rec,
-            accel=rec.accel[keep],
-            row=rec.row[keep],
-            **{
-                k: getattr(rec, k)[keep]
-                for k in ("t", "temperature_c", "position", "ref_pitch_deg", "ref_roll_deg")
-                if getattr(rec, k) is not None
-            },
-        )
-    time_note = time_backwards_note(rec, path.name, "each starts a new segment")  # not joined
-    accel = rec.accel_g()
-    temp = rec.temperature_c
-    chosen: list[tuple[str, slice]]
-    found: StaticSegments | None
-    if sections is not None:
-        from ..calibration.six_position import read_section_file
 
-        wanted_names = [s.strip() for s in use.split(",")] if use else None
-        ranges = read_section_file(sections, wanted_names)
-        wanted = list(ranges)
-        chosen = []
-        for name, (a, b) in ranges.items():
-            if b > rec.n:
-                raise InputError(
-                    f"{sections}: section {name!r} [{a}, {b}) is outside the {rec.n} samples"
-                )
-            chosen.append((name, slice(a, b)))
-        described = f"{path.name} sections {','.join(wanted)}"
-        found = None
-    else:
-        if use:
-            raise InputError("--use needs --sections FILE.json")
-        try:
-            found = find_static_segments(
-                accel, rate, init_static_s=init_static_s, min_static_s=min_static_s
-            )
-        except InputError as exc:
-            raise InputError(f"{path.name}: {exc}") from None
-        chosen = [
-            (f"static {k}", slice(a, b)) for k, (a, b) in enumerate(zip(found.starts, found.ends))
-        ]
-        described = path.name
-    # Found segments are already at least min_static_s long; given sections are taken as
-    # static, and only the sample floor applies to their runs.
-    min_n = MIN_STATIC_SAMPLES if found is None else max(int(round(min_static_s * rate)), 1)
-    segs: list[np.ndarray] = []
-    temps: list[np.ndarray] | None = [] if temp is not None else None
-    longest = 0
-    for _, sl in chosen:
-        sub_row = rec.row[sl]
-        sub_t = None if rec.t is None else rec.t[sl]
-        for run in _split_at_gaps(sub_row.size, sub_row, sub_t, rate):
-            seg = accel[sl][run]
-            longest = max(longest, seg.shape[0])
-            if seg.shape[0] < min_n:
-                continue
-            segs.append(seg)
-            if temps is not None and temp is not None:
-                temps.append(temp[sl][run])
-    if not segs:
-        if found is not None:
-            need, what = f"{min_static_s:g} s", found.describe()
-        else:
-            need, what = f"{min_n} samples", f"the longest section run has {longest}"
-        why = f"; {time_note.removeprefix(path.name + ': ')}" if time_note else ""
-        raise InputError(
-            f"{path.name}: not characterised: no static segment of at least {need} to read "
-            f"noise from ({what}{why}); record the sensor at rest for longer"
-        )
-    if rec.skipped:
-        described += f" ({rec.skipped.describe()})"
-    if time_note:  # reported with the result, never joined silently
-        described += f" ({time_note.removeprefix(path.name + ': ')})"
-    if zero_note is not None:
-        click.echo(zero_note, err=True)
-    return segs, temps, rate, described, found
+def _read(path: Path, *, columns: str | None, use: str | None, **options: Any) -> StaticReadings:
+    readings = read_static_readings(
+        path,
+        accel_columns=parse_columns(columns),
+        use=[s.strip() for s in use.split(",")] if use else None,
+        **options,
+    )
+    if readings.fill_note is not None:  # said once the segments are read
+        click.echo(readings.fill_note, err=True)
+    return readings
 
 
 def _term_rows(char: Characterization) -> list[dict[str, Any]]:
@@ -377,7 +267,7 @@ def command(
         raise InputError(f"--k-sigma must be > 0, got {k_sigma}")
     if not min_static_s > 0:
         raise InputError(f"--min-static must be > 0 s, got {min_static_s}")
-    segs, temps, rate, described, found = read_static_segments(
+    readings = _read(
         file,
         unit=unit,
         counts_per_g=counts_per_g,
@@ -390,99 +280,52 @@ def command(
         init_static_s=init_static_s,
         min_static_s=min_static_s,
     )
-    if max(s.shape[0] for s in segs) < 16:
-        raise InputError(
-            f"{file}: the longest static run has fewer than 16 samples: nothing to fit"
-        )
-    try:
-        char = characterize(
-            segs,
-            rate,
-            temperature_c=temps,
-            confidence=confidence,
-            tau_range_s=None if tau_min_s is None else (tau_min_s, math.inf),
-            source=described,
-        )
-    except InputError as exc:
-        raise InputError(f"{file}: {exc}") from None
-    base = None
-    if part is not None:
-        from ..sensor.io import load_sensor
-
-        base = load_sensor(part)
-    model_name = name or (base.name if base is not None else file.stem)
-    sensor = char.to_sensor_model(base, name=model_name)
-    allan_model = AllanModel.from_sensor(sensor)
-
-    # Attitude: the one given, else the recording's mean (the first segment's).
-    mean = np.mean(segs[0], axis=0)
-    from ..tilt import pitch_atan2, roll_atan2
-
-    pitch = float(deg_to_rad(pitch_deg)) if pitch_deg is not None else float(pitch_atan2(mean))
-    roll = float(deg_to_rad(roll_deg)) if roll_deg is not None else float(roll_atan2(mean))
-    attitude_note = None
-    if pitch_deg is None and abs(pitch) > math.radians(80.0):
-        attitude_note = (
-            f"the recording's attitude (pitch {math.degrees(pitch):.1f} deg) leaves roll "
-            "undefined: averaging shown level; give --pitch/--roll"
-        )
-        pitch = 0.0
-        roll = roll if roll_deg is not None else 0.0
-    if not abs(pitch) < math.radians(89.9):
-        raise InputError(
-            "roll is undefined at pitch +-90 deg: give --pitch below 90 for the averaging answer"
-        )
-    tau = np.geomspace(1.0 / rate, max(1e4, 10 * char.longest_segment_s), 120)
-    curve = averaging_curve(allan_model, tau, pitch_rad=pitch, roll_rad=roll)
-    target = None
-    if target_deg is not None:
-        target = averaging_time_for(
-            allan_model,
-            float(deg_to_rad(target_deg)),
-            k_sigma=k_sigma,
-            pitch_rad=pitch,
-            roll_rad=roll,
-        )
-    observed_s = char.longest_segment_s / 2.0
-    avg = _averaging_dict(curve, target, observed_s)
-
+    study = characterize_readings(
+        readings,
+        confidence=confidence,
+        tau_min_s=tau_min_s,
+        base=part,
+        name=name,
+        pitch_deg=pitch_deg,
+        roll_deg=roll_deg,
+        target_deg=target_deg,
+        k_sigma=k_sigma,
+    )
     written: list[str] = []
     if out_dir is not None:
-        from ..noise.figure import save_adev_figure
-        from ..sensor.io import save_sensor
+        from ..noise.recording import write_characterization
 
-        safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in model_name) or "sensor"
-        safe = safe.lstrip(".") or "sensor"  # never a hidden file, never '..'
-        doc = {
-            "characterization": char.to_dict(),
-            "averaging": avg,
-            "sensor_model": sensor.to_dict(),
-        }
-        with atomic_folder(out_dir, force=force, inputs=inputs) as tmp:
-            paths = [save_sensor(sensor, tmp / f"{safe}.toml")]
-            paths += save_adev_figure(char, tmp, curve=curve, target=target)
-            write_text_atomic(
-                tmp / "characterization.json", json.dumps(json_safe(doc), indent=2), force=True
-            )
-            paths.append(tmp / "characterization.json")
-            written = [str(q) for q in relocated(paths, tmp, out_dir)]
-
+        paths = write_characterization(study, out_dir, force=force, inputs=inputs)
+        written = [str(q) for q in paths]
     if as_json:
-        result = char.to_dict()
-        for a in result["axes"].values():
-            a.pop("adev")
-        if attitude_note:
-            avg["note"] = attitude_note
-        emit_json(
-            {
-                "characterization": json_safe(result),
-                "static_segments": None if found is None else found.to_dict(),
-                "averaging": json_safe(avg),
-                "sensor_model": json_safe(sensor.to_dict()),
-                "written": written,
-            }
-        )
-        return
+        _print_json(study, written)
+    else:
+        _print_text(study, confidence, written)
+
+
+def _print_json(study: NoiseStudy, written: list[str]) -> None:
+    result = study.characterization.to_dict()
+    for a in result["axes"].values():
+        a.pop("adev")
+    avg = study.averaging_dict()
+    if study.attitude_note:
+        avg["note"] = study.attitude_note
+    found = study.readings.found
+    emit_json(
+        {
+            "characterization": json_safe(result),
+            "static_segments": None if found is None else found.to_dict(),
+            "averaging": json_safe(avg),
+            "sensor_model": json_safe(study.sensor.to_dict()),
+            "written": written,
+        }
+    )
+
+
+def _print_text(study: NoiseStudy, confidence: float, written: list[str]) -> None:
+    readings, char = study.readings, study.characterization
+    found, described, segs = readings.found, readings.description, readings.segments_g
+    rate, observed_s, attitude_note = readings.rate_hz, study.observed_s, study.attitude_note
     if found is not None:
         click.echo(f"{described}: {found.describe()}")
     click.echo(
@@ -507,61 +350,17 @@ def command(
             )
         click.echo(line)
     click.echo("")
-    click.echo(_averaging_text(avg, sensor.name))
+    click.echo(_averaging_text(study.averaging_dict(), study.sensor.name))
     if not all(e.resolved for a in char.axes for e in a.terms):
         click.echo(
             "  (terms the recording cannot tell enter at the part's value or their upper "
             "bound: a conservative answer)"
         )
-    click.echo(
-        format_table(_curve_rows(allan_model, rate, pitch, roll, observed_s), _CURVE_COLUMNS)
-    )
+    click.echo(format_table(_curve_rows(study), _CURVE_COLUMNS))
     for n in char.notes + ((attitude_note,) if attitude_note else ()):
         click.echo(f"note: {n}")
     for w in written:
         click.echo(f"wrote {w}")
-
-
-def _averaging_dict(curve: Any, target: Any, observed_s: float) -> dict[str, Any]:
-    out: dict[str, Any] = {
-        "pitch_deg": float(rad_to_deg(curve.pitch_rad)),
-        "roll_deg": float(rad_to_deg(curve.roll_rad)),
-        "longest_observed_tau_s": observed_s,
-        "optimal_tau_s": {
-            "pitch": float(curve.optimal_tau_s[0]),
-            "roll": float(curve.optimal_tau_s[1]),
-        },
-        "best_std_deg": {
-            "pitch": float(rad_to_deg(curve.best_std_rad[0])),
-            "roll": float(rad_to_deg(curve.best_std_rad[1])),
-        },
-        "floor_std_deg": {
-            "pitch": float(rad_to_deg(curve.floor_std_rad[0])),
-            "roll": float(rad_to_deg(curve.floor_std_rad[1])),
-        },
-        "curve": {
-            "tau_s": curve.tau_s.tolist(),
-            "pitch_std_deg": rad_to_deg(curve.pitch_std_rad).tolist(),
-            "roll_std_deg": rad_to_deg(curve.roll_std_rad).tolist(),
-        },
-    }
-    if target is not None:
-        out["target"] = {
-            "target_deg": float(rad_to_deg(target.target_rad)),
-            "k_sigma": target.k_sigma,
-            "tau_s": {
-                "pitch": float(target.tau_s[0]),
-                "roll": float(target.tau_s[1]),
-                "both": target.both_tau_s,
-            },
-            "reachable": {"pitch": bool(target.reachable[0]), "roll": bool(target.reachable[1])},
-            "limit": {"pitch": target.limit[0], "roll": target.limit[1]},
-            "best_deg": {
-                "pitch": float(rad_to_deg(target.best_rad[0])),
-                "roll": float(rad_to_deg(target.best_rad[1])),
-            },
-        }
-    return out
 
 
 _CURVE_COLUMNS = (
@@ -572,19 +371,15 @@ _CURVE_COLUMNS = (
 )
 
 
-def _curve_rows(
-    model: AllanModel, rate_hz: float, pitch: float, roll: float, observed_s: float
-) -> list[dict[str, Any]]:
+def _curve_rows(study: NoiseStudy) -> list[dict[str, Any]]:
     """The averaging curve at one sample and at each decade, for the table."""
-    tau = np.concatenate(([1.0 / rate_hz], 10.0 ** np.arange(-2, 5)))
-    tau = np.unique(np.concatenate((tau[:1], tau[1:][tau[1:] >= 1.5 / rate_hz])))
-    cur = averaging_curve(model, tau, pitch_rad=pitch, roll_rad=roll)
+    cur = study.decade_curve()
     return [
         {
             "tau_s": float(t),
             "pitch_deg": float(rad_to_deg(p)),
             "roll_deg": float(rad_to_deg(r)),
-            "seen": "" if t <= observed_s else "extrapolated",
+            "seen": "" if t <= study.observed_s else "extrapolated",
         }
         for t, p, r in zip(cur.tau_s, cur.pitch_std_rad, cur.roll_std_rad)
     ]
