@@ -20,6 +20,7 @@ from ..recording_calibration import (
     calibrate_recording,
     compensate_recording,
 )
+from ._options import json_option, replace_option
 from ._recording_options import RecordingArgs, recording_options
 
 __all__ = ["command", "compensate_command"]
@@ -145,8 +146,8 @@ def _print_result(cal: CalibrationResult, sections: list[dict[str, Any]]) -> Non
     default=None,
     help="Write the calibration JSON here.",
 )
-@click.option("--force", is_flag=True, help="Replace --out if it exists.")
-@click.option("--json", "as_json", is_flag=True, help="Print the calibration as JSON.")
+@replace_option("--out")
+@json_option("Print the calibration as JSON.")
 def command(
     file: str,
     method: str,
@@ -291,8 +292,8 @@ def _report(
     help="Compensated recording (CSV or .parquet), in the calibration's output unit.",
 )
 @recording_options(rate=False)
-@click.option("--force", is_flag=True, help="Replace --out if it exists.")
-@click.option("--json", "as_json", is_flag=True, help="Print a summary as JSON.")
+@replace_option("--out")
+@json_option("Print a summary as JSON.")
 def compensate_command(
     file: str,
     cal_path: str,

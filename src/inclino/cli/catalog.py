@@ -7,7 +7,7 @@ from typing import Any
 import click
 
 from ..sensor.catalog import BUDGET_FIGURES, FIGURE_KEYS, Catalog, Figure, PartSpec, load_catalog
-from ._options import emit_json
+from ._options import emit_json, json_option
 
 __all__ = ["command", "part_summary"]
 
@@ -30,7 +30,7 @@ _FILE_OPTION = click.option(
     default=None,
     help="Read this catalog file instead of the packaged one (e.g. to check a new part).",
 )
-_JSON_OPTION = click.option("--json", "as_json", is_flag=True, help="Print JSON for scripts.")
+_JSON_OPTION = json_option("Print JSON for scripts.")
 
 
 def _table(rows: list[dict[str, Any]], columns: tuple[tuple[str, str], ...]) -> str:

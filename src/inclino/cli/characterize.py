@@ -21,7 +21,7 @@ from ..noise.characterize import MIN_STATIC_S, Characterization
 from ..noise.recording import NoiseStudy, StaticReadings, characterize_readings
 from ..noise.recording import read_static_segments as read_static_readings
 from ..units import UG_PER_G, rad_to_deg
-from ._options import emit_json, force_option, format_table
+from ._options import emit_json, force_option, format_table, json_option
 from ._recording_options import parse_columns
 
 __all__ = ["command", "read_static_segments"]
@@ -226,7 +226,7 @@ _TERM_COLUMNS = (
     help="Write NAME.toml (sensor model), allan.png/.svg and characterization.json here.",
 )
 @force_option
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of tables.")
+@json_option("Print JSON instead of tables.")
 def command(
     file: Path,
     unit: str | None,

@@ -15,6 +15,7 @@ from ..errors import InputError
 from ..firmware.frame import DecoderStats, Frame, FrameDecoder
 from ..flags import TiltFlag
 from ..io.jsonio import dumps
+from ._options import json_option
 
 __all__ = ["command", "frame_row"]
 
@@ -129,7 +130,7 @@ def _summary(stats: DecoderStats, shown: int) -> str:
     help="Port: stop after this many seconds without data (default: until Ctrl-C).",
 )
 @click.option("--summary", is_flag=True, help="Print only the counters, not every frame.")
-@click.option("--json", "as_json", is_flag=True, help="Frames and counters as JSON.")
+@json_option("Frames and counters as JSON.")
 def command(
     file: Path | None,
     port: str | None,

@@ -18,7 +18,7 @@ from ..experiment.turntable import Turntable, simulate_recording
 from ..io.atomic import atomic_folder, check_output, check_output_folder, write_text_atomic
 from ..io.recording import UNITS
 from ..sensor.error_source import AccelErrorSource, GaussianAccelError
-from ._options import FloatTriple, emit_json, force_option, format_table, relocated
+from ._options import FloatTriple, emit_json, force_option, format_table, json_option, relocated
 
 __all__ = ["command"]
 
@@ -201,7 +201,7 @@ def command() -> None:
     help="Recording to write (.csv or .parquet).",
 )
 @force_option
-@click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
+@json_option("Print a JSON summary.")
 def simulate(
     protocol: str,
     sensor: str | None,
@@ -337,9 +337,7 @@ def _note_skipped(analysis: ExperimentAnalysis) -> None:
     help="Write Figs 7-9 (PNG and CSV) and positions.json here.",
 )
 @force_option
-@click.option(
-    "--json", "as_json", is_flag=True, help="Print one JSON object per position (a list)."
-)
+@json_option("Print one JSON object per position (a list).")
 def analyze(
     file: Path,
     sensor: str | None,
@@ -409,7 +407,7 @@ def _json_text(rows: list[dict[str, Any]]) -> str:
     help="Write Figs 7-9 with the fitted model beside the data.",
 )
 @force_option
-@click.option("--json", "as_json", is_flag=True, help="Print the fit as JSON.")
+@json_option("Print the fit as JSON.")
 def fit(
     file: Path,
     observable: str,

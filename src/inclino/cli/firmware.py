@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import InputError
 from ..firmware.header import load_firmware_calibration
 from ..io.atomic import check_output, write_bytes_atomic
-from ._options import FloatTriple
+from ._options import FloatTriple, json_option
 
 __all__ = ["command"]
 
@@ -56,9 +56,7 @@ def _write(path: Path, data: bytes, *, force: bool, inputs: tuple[Path, ...]) ->
     help="A/D sensitivity (counts/g), for a calibration with unit_in 'counts'.",
 )
 @click.option("--force", is_flag=True, help="Replace --out and --blob if they exist.")
-@click.option(
-    "--json", "as_json", is_flag=True, help="Print the exported values (g in, g out) as JSON."
-)
+@json_option("Print the exported values (g in, g out) as JSON.")
 def command(
     cal_json: Path,
     out: Path | None,

@@ -16,7 +16,7 @@ import click
 from ..errors import InputError
 from ..io.atomic import atomic_folder, check_output_folder
 from ..io.recording import DEFAULT_CHUNK_ROWS
-from ._options import emit_json
+from ._options import emit_json, json_option
 
 __all__ = ["command"]
 
@@ -134,7 +134,7 @@ def _inside(child: Path, parent: Path) -> bool:
     show_default=True,
     help="Rows of a Parquet file per task.",
 )
-@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@json_option("Print the summary as JSON.")
 @click.option(
     "--force", is_flag=True, help="Replace an earlier fleet output folder at --out (whole)."
 )

@@ -13,7 +13,7 @@ from ..design.propagation import METHODS, TiltErrorStats, propagate
 from ..errors import InputError
 from ..sensor.error_source import PAPER_BIAS_G, PAPER_NOISE_G, AccelErrorSource, GaussianAccelError
 from ..sensor.io import load_sensor
-from ._options import AngleList, FloatTriple, emit_json, format_table
+from ._options import AngleList, FloatTriple, emit_json, format_table, json_option
 
 __all__ = ["command", "stats_rows"]
 
@@ -161,7 +161,7 @@ def stats_rows(
     help="Monte Carlo draws per attitude.",
 )
 @click.option("--seed", type=click.IntRange(min=0), default=None, help="Monte Carlo seed.")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON (one object per attitude).")
+@json_option("Print JSON (one object per attitude).")
 def command(
     pitch_deg: np.ndarray,
     roll_deg: np.ndarray,

@@ -21,7 +21,7 @@ from ..design.selection import (
 )
 from ..errors import InputError
 from ..sensor.catalog import BUDGET_FIGURES
-from ._options import emit_json, format_table, option_group
+from ._options import emit_json, format_table, json_option, option_group
 from ._sensor_options import (
     EnvelopeArgs,
     TemperatureRange,
@@ -230,12 +230,8 @@ calibration_options = option_group(
     metavar="NAME|FILE.toml",
     help="Only these catalog parts or sensor-model files (repeatable); default the whole catalog.",
 )
-@click.option(
-    "--json",
-    "as_json",
-    is_flag=True,
-    help="Print JSON: a list of {part, meets, pitch_error_deg, roll_error_deg, "
-    "dominant_term, ...}.",
+@json_option(
+    "Print JSON: a list of {part, meets, pitch_error_deg, roll_error_deg, dominant_term, ...}."
 )
 def command(
     envelope: EnvelopeArgs,

@@ -21,6 +21,7 @@ from ..calibration.result import CalibrationResult
 from ..errors import InputError
 from ..io.atomic import atomic_path
 from ..io.jsonio import dumps
+from ._options import json_option, replace_option
 from ._recording_options import RecordingArgs, recording_options
 
 __all__ = ["command"]
@@ -176,8 +177,8 @@ def _format(path: str) -> str:
     "added when the recording has temperature_c.",
 )
 @recording_options()
-@click.option("--force", is_flag=True, help="Replace --out if it exists.")
-@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@replace_option("--out")
+@json_option("Print the summary as JSON.")
 def command(
     file: str,
     out_path: str | None,
