@@ -2,168 +2,40 @@
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
-import select
-import shlex
-import signal
-import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
-from types import FrameType
 from typing import Any, TextIO
 
 import click
 
 from ..errors import InputError
-from ..firmware.chain import FirmwareConfig
-from ..firmware.header import FirmwareCalibration, load_firmware_calibration
 from ..firmware.live import (
-    HostTilt,
     LiveDecoder,
     LiveRecord,
     LiveStats,
-    RateMeter,
     Recorder,
     flag_names,
+)
+from ..firmware.session import (
+    CommandSource,
+    FileSource,
+    PortSource,
+    Source,
+    host_tilt,
+    run_session,
 )
 from ._options import FloatTriple, force_option
 
 __all__ = ["command"]
 
-_READ_CHUNK = 4096
-_POLL_S = 0.1
-_RETRY_S = 0.5
-_VIEW_PERIOD_S = 0.1
-
-
-class Disconnected(Exception):
-    """The source went away (a port unplugged); it may come back."""
-
-
-class EndOfStream(Exception):
-    """The source has no more data (a file's end, a process that exited)."""
-
-
-class _Port:
-    """A serial port (pyserial), reopened after a disconnect."""
-
-    def __init__(self, device: str, baud: int) -> None:
-        self.device, self.baud = device, baud
-        self.label = f"port {device} at {baud} baud"
-        self._dev: Any = None
-
-    def open(self) -> None:
-        import serial  # pyserial
-
-        try:
-            self._dev = serial.Serial(self.device, baudrate=self.baud, timeout=_POLL_S)
-        except (serial.SerialException, ValueError, OSError) as exc:
-            raise Disconnected(f"cannot open {self.device}: {exc}") from None
-
-    def read(self) -> bytes:
-        import serial
-
-        try:
-            data: bytes = self._dev.read(_READ_CHUNK)
-        except (serial.SerialException, OSError) as exc:
-            self.close()
-            raise Disconnected(f"{self.device}: {exc}") from None
-        return data
-
-    def close(self) -> None:
-        if self._dev is not None:
-            with contextlib.suppress(Exception):
-                self._dev.close()
-            self._dev = None
-
-
-class _File:
-    """A file, read to its end."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self.label = f"file {path}"
-        self._fh: Any = None
-
-    def open(self) -> None:
-        try:
-            self._fh = self.path.open("rb")
-        except OSError as exc:
-            raise InputError(f"cannot read {self.path}: {exc.strerror or exc}") from None
-
-    def read(self) -> bytes:
-        data: bytes = self._fh.read(_READ_CHUNK)
-        if not data:
-            raise EndOfStream(f"end of {self.path}")
-        return data
-
-    def close(self) -> None:
-        if self._fh is not None:
-            self._fh.close()
-            self._fh = None
-
-
-class _Command:
-    """A process's standard output (e.g. QEMU running the firmware image)."""
-
-    def __init__(self, cmd: str) -> None:
-        try:
-            self.argv = shlex.split(cmd)
-        except ValueError as exc:
-            raise InputError(f"--command {cmd!r}: {exc}") from None
-        if not self.argv:
-            raise InputError("--command is empty")
-        self.label = f"command {Path(self.argv[0]).name}"
-        self._proc: subprocess.Popen[bytes] | None = None
-
-    def open(self) -> None:
-        try:
-            self._proc = subprocess.Popen(
-                self.argv,
-                stdin=subprocess.DEVNULL,
-                stdout=subprocess.PIPE,
-                stderr=subprocess.PIPE,
-            )
-        except OSError as exc:
-            raise InputError(f"cannot run {self.argv[0]}: {exc.strerror or exc}") from None
-
-    def read(self) -> bytes:
-        assert self._proc is not None and self._proc.stdout is not None
-        out = self._proc.stdout.fileno()
-        ready, _, _ = select.select([out], [], [], _POLL_S)
-        if not ready:
-            return b""
-        data = os.read(out, _READ_CHUNK)
-        if data:
-            return data
-        status = self._proc.wait()
-        err = self._proc.stderr.read().decode(errors="replace").strip() if self._proc.stderr else ""
-        tail = f": {err.splitlines()[-1]}" if err and status != 0 else ""
-        raise EndOfStream(f"{self.argv[0]} exited with status {status}{tail}")
-
-    def close(self) -> None:
-        p = self._proc
-        if p is None:
-            return
-        if p.poll() is None:
-            p.terminate()
-            try:
-                p.wait(timeout=2.0)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-        for fh in (p.stdout, p.stderr):
-            if fh is not None:
-                fh.close()
-        self._proc = None
-
 
 def _fmt(x: float, width: int, decimals: int) -> str:
     return f"{x:{width}.{decimals}f}" if math.isfinite(x) else f"{'-':>{width}}"
+
+
+_VIEW_PERIOD_S = 0.1
 
 
 class _View:
@@ -247,27 +119,6 @@ class _View:
         if self.in_place and self._shown:
             self.out.write("\x1b[?25h")
             self.out.flush()
-
-
-@contextlib.contextmanager
-def _stop_on_signals(stop: list[bool]) -> Iterator[None]:
-    """Ctrl-C (SIGINT) and SIGTERM set ``stop[0]``: the loop ends between two reads, so the
-    recording is never cut inside a row."""
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        stop[0] = True
-
-    sigs = (signal.SIGINT, signal.SIGTERM)
-    try:
-        old = [signal.signal(s, handler) for s in sigs]
-    except ValueError:  # not the main thread: Ctrl-C stays a KeyboardInterrupt
-        yield
-        return
-    try:
-        yield
-    finally:
-        for s, h in zip(sigs, old, strict=True):
-            signal.signal(s, h)
 
 
 def _summary(stats: LiveStats, disconnects: int, recorder: Recorder | None) -> str:
@@ -380,15 +231,15 @@ def command(
         raise InputError("give exactly one of --port DEV, --file FILE, --command CMD")
     if file is not None and not file.is_file():
         raise InputError(f"{file}: no such file")
-    source: _Port | _File | _Command
+    source: Source
     if port is not None:
-        source = _Port(port, baud)
+        source = PortSource(port, baud)
     elif file is not None:
-        source = _File(file)
+        source = FileSource(file)
     else:
         assert cmd is not None
-        source = _Command(cmd)
-    host = _host_tilt(
+        source = CommandSource(cmd)
+    host = host_tilt(
         text_unit, sensor, zero_g_counts, sensitivity, calibration, block_size, pitch_formula
     )
     inputs = tuple(p for p in (file, calibration) if p is not None)
@@ -396,146 +247,9 @@ def command(
     in_place = view == "live" or (view == "auto" and sys.stdout.isatty())
     shown = _View(sys.stdout, in_place=in_place, label=source.label)
     try:
-        stats, disconnects = _run(source, LiveDecoder(host), recorder, shown, duration_s)
+        stats, disconnects = run_session(source, LiveDecoder(host), recorder, shown, duration_s)
     finally:
         if recorder is not None:
             recorder.close()
         shown.close()
     click.echo(f"inclino live: {_summary(stats, disconnects, recorder)}", err=True)
-
-
-def _host_tilt(
-    unit: str,
-    sensor_name: str | None,
-    zero_g: Any,
-    sens: Any,
-    cal_path: Path | None,
-    block_size: int,
-    pitch_formula: Any,
-) -> HostTilt:
-    sensor = None
-    if sensor_name is not None:
-        from ..sensor import load_sensor
-
-        sensor = load_sensor(sensor_name)
-    if unit == "g":
-        cal = load_firmware_calibration(cal_path) if cal_path is not None else None
-        return HostTilt.for_g(
-            calibration=cal, block_size=block_size, pitch_formula=pitch_formula, sensor=sensor
-        )
-    if sens is None:
-        q = sensor.quantizer if sensor is not None else None
-        if q is None:
-            raise InputError(
-                "--text-unit counts needs --sensitivity (and --zero-g-counts) or a --sensor "
-                "with an output word or A/D converter"
-            )
-        base = FirmwareConfig.from_quantizer(q)
-        zero: Any
-        zero, sens_v = base.zero_g_counts, base.sensitivity_counts_per_g
-        lo, hi = base.min_counts, base.max_counts
-    else:
-        zero = zero_g if zero_g is not None else [0.0, 0.0, 0.0]
-        sens_v, lo, hi = sens, -(2**53), 2**53
-    # the calibration JSON's counts unit needs the converter; g and m/s^2 do not
-    cal = (
-        load_firmware_calibration(cal_path, zero_g_counts=zero, sensitivity_counts_per_g=sens_v)
-        if cal_path is not None
-        else FirmwareCalibration.identity()
-    )
-    cfg = FirmwareConfig(
-        zero_g_counts=zero,
-        sensitivity_counts_per_g=sens_v,
-        min_counts=lo,
-        max_counts=hi,
-        calibration=cal,
-        block_size=block_size,
-        pitch_formula=pitch_formula,
-    )
-    return HostTilt(cfg, sensor=sensor)
-
-
-def _run(
-    source: _Port | _File | _Command,
-    decoder: LiveDecoder,
-    recorder: Recorder | None,
-    view: _View,
-    duration_s: float | None,
-) -> tuple[LiveStats, int]:
-    t0 = time.monotonic()
-    rate = RateMeter()
-    last: LiveRecord | None = None
-    disconnects = 0
-    connected = False
-
-    def elapsed() -> float:
-        return time.monotonic() - t0
-
-    def show(new: list[LiveRecord], *, force: bool = False) -> None:
-        view.update(
-            last,
-            new,
-            decoder.stats,
-            rate_hz=rate.rate_hz(elapsed()),
-            elapsed_s=elapsed(),
-            disconnects=disconnects,
-            recorder=recorder,
-            force=force,
-        )
-
-    def take(new: list[LiveRecord]) -> None:
-        nonlocal last
-        for r in new:
-            rate.add(r.host_time_s)
-        if new:
-            last = new[-1]
-        if recorder is not None:
-            recorder.add(new)
-        show(new)
-
-    stop = [False]
-    with _stop_on_signals(stop):
-        try:
-            try:
-                source.open()
-                connected = True
-            except Disconnected as exc:  # a port that is not there at the start
-                raise InputError(str(exc)) from None
-            view.message(f"reading {source.label}")
-            show([], force=True)
-            while not stop[0] and (duration_s is None or elapsed() < duration_s):
-                if not connected:
-                    try:
-                        source.open()
-                    except Disconnected:
-                        time.sleep(_RETRY_S)
-                        if recorder is not None:
-                            recorder.flush_if_due()
-                        show([])
-                        continue
-                    connected = True
-                    view.message(f"reconnected to {source.label}")
-                try:
-                    data = source.read()
-                except Disconnected as exc:
-                    connected = False
-                    disconnects += 1
-                    view.message(f"disconnected ({exc}); retrying")
-                    continue
-                except EndOfStream as exc:
-                    take(decoder.finish(elapsed()))
-                    show([], force=True)
-                    view.message(str(exc))
-                    break
-                take(decoder.feed(data, elapsed()) if data else [])
-                if recorder is not None:
-                    recorder.flush_if_due()
-            else:
-                show([], force=True)
-                if stop[0]:
-                    view.message("stopped")
-        except KeyboardInterrupt:
-            view.message("stopped")
-        finally:
-            source.close()
-    return decoder.stats, disconnects
