@@ -281,17 +281,41 @@ def command(
         row["rank"] = i
         row["calibration"] = cal_text if calibrated else None
         rows.append(row)
-    assumed = Assumptions(
-        method=f"error budget, {combine} case, noise at {confidence:g} "
-        f"(k = {ranked[0].budget.k:.2f})",
-        pitch_formula=pitch_formula,
+    assumed = _assumptions(
+        envelope, accuracy_deg, ranked[0].budget.k, bandwidth_hz, averaging_s, adc_bits, cal_text
+    )
+    if as_json:
+        emit_json(
+            {
+                "assumptions": assumed.to_dict(),
+                "parts": [{k: v for k, v in r.items() if k != "rank"} for r in rows],
+            }
+        )
+        return
+    _print_text(rows, ranked, assumed, assumed_cal)
+
+
+def _assumptions(
+    envelope: EnvelopeArgs,
+    accuracy_deg: float,
+    k: float,
+    bandwidth_hz: float | None,
+    averaging_s: float | None,
+    adc_bits: int,
+    cal_text: str,
+) -> Assumptions:
+    """What the ranking assumed (printed first; the JSON's "assumptions")."""
+    return Assumptions(
+        method=f"error budget, {envelope.combine} case, noise at {envelope.confidence:g} "
+        f"(k = {k:.2f})",
+        pitch_formula=envelope.pitch_formula,
         error_sign="magnitude (every term at its worst sign; measured - true)",
         sensor="each catalog part's datasheet figures (inclino catalog show NAME)",
         bandwidth_hz=bandwidth_hz or 50.0,
         averaging_s=averaging_s,
         bits=adc_bits,
         temperature_c=envelope.temperature_c,
-        calibration=cal_text if calibrated else "none",
+        calibration=cal_text or "none",
         assumed=(
             f"bandwidth {bandwidth_hz or 50:g} Hz clipped to each part's; an analog part "
             f"read by a {adc_bits}-bit A/D converter (bits: of that converter)",
@@ -302,14 +326,15 @@ def command(
             ("missing figures", "each part's row names them (a term of 0)"),
         ),
     )
-    if as_json:
-        emit_json(
-            {
-                "assumptions": assumed.to_dict(),
-                "parts": [{k: v for k, v in r.items() if k != "rank"} for r in rows],
-            }
-        )
-        return
+
+
+def _print_text(
+    rows: list[dict[str, Any]],
+    ranked: list[Any],
+    assumed: Assumptions,
+    assumed_cal: AssumedCalibration,
+) -> None:
+    calibrated = assumed_cal.calibrated
     short = {keys[0]: term for term, keys in BUDGET_FIGURES.items()}
     for r in rows:
         r["missing_text"] = ", ".join(short.get(m, m) for m in r["missing"]) or "-"
