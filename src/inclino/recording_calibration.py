@@ -44,6 +44,7 @@ from .io.recording import (
     recording_metadata,
     sample_rate_hz,
 )
+from .io.rows import fill_rows, keep_rows
 from .units import G_N_MPS2
 
 __all__ = [
@@ -113,14 +114,14 @@ def _read(
     if rec.skipped:
         say(f"{path}: {rec.skipped.describe()}")
     # A reading of exactly (0, 0, 0) is a logger's fill value, never a sensor at rest.
-    zero = np.all(rec.accel == 0.0, axis=1)
+    zero = fill_rows(rec.accel)
     if zero.any():
         first = int(rec.row[int(np.argmax(zero))])
         say(
             f"{path}: {int(zero.sum())} rows skipped: ax, ay, az all exactly 0 "
             f"(a fill value, not a reading; first: line {first})"
         )
-        rec = _keep_rows(rec, ~zero)
+        rec = keep_rows(rec, ~zero)
         if rec.n == 0:
             raise InputError(f"{path}: no usable samples (every row reads 0, 0, 0)")
     return rec
@@ -155,12 +156,12 @@ class _Stream:
         for chunk in iter_recording(self.path, **self.options):
             self.skipped = self.skipped.merge(chunk.skipped)
             self.rows += chunk.n
-            zero = np.all(chunk.accel == 0.0, axis=1)
+            zero = fill_rows(chunk.accel)
             if zero.any():
                 if self.zero_first is None:
                     self.zero_first = int(chunk.row[int(np.argmax(zero))])
                 self.zero += int(zero.sum())
-                chunk = _keep_rows(chunk, ~zero)
+                chunk = keep_rows(chunk, ~zero)
             yield chunk
 
     def notes(self) -> None:
@@ -215,7 +216,7 @@ class _RefCheck:
             i = int(np.argmax(bad))
             self.bad_first = (int(rec.row[i]), int(pos[i]))
         self.bad += int(bad.sum())
-        return _keep_rows(rec, ~bad)
+        return keep_rows(rec, ~bad)
 
     def notes(self) -> None:
         if self.bad and self.bad_first is not None:
@@ -263,17 +264,6 @@ def _check_gravity(gravity: float | None, unit: str) -> None:
             )
 
 
-def _keep_rows(rec: Recording, keep: np.ndarray) -> Recording:
-    """``rec`` without the rows where ``keep`` is False (every per-row column)."""
-    per_row = {
-        name: getattr(rec, name)[keep]
-        for name in ("t", "temperature_c", "position", "ref_pitch_deg", "ref_roll_deg")
-        if getattr(rec, name) is not None
-    }
-    extra = {k: v[keep] for k, v in rec.extra.items()}
-    return replace(rec, accel=rec.accel[keep], row=rec.row[keep], extra=extra, **per_row)
-
-
 def _drop_ref_mismatch(rec: Recording, path: str, say: Say) -> Recording:
     """Rows whose reference angles differ from their position's first row are skipped and
     counted: a table that moved within a position would bias the fit without a trace."""
@@ -290,7 +280,7 @@ def _drop_ref_mismatch(rec: Recording, path: str, say: Say) -> Recording:
         f"from their position's first row (first: line {int(rec.row[i])}, position "
         f"{int(rec.position[i])}); give each orientation its own position"
     )
-    return _keep_rows(rec, ~bad)
+    return keep_rows(rec, ~bad)
 
 
 class StreamedMedian:

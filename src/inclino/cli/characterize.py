@@ -69,7 +69,7 @@ def _read(path: Path, *, columns: str | None, use: str | None, **options: Any) -
         **options,
     )
     if readings.fill_note is not None:  # said once the segments are read
-        click.echo(readings.fill_note, err=True)
+        click.echo(f"inclino: {readings.fill_note}", err=True)
     return readings
 
 

@@ -2,6 +2,7 @@
 
 - ``recording.py``: the recording format (CSV or Parquet, docs/data-format.md), read whole or
   in chunks, and written.
+- ``rows.py``: rows of a recording kept or dropped (fill values), every column alike.
 - ``jsonio.py``: JSON that is always valid (non-finite numbers become ``null``).
 - ``atomic.py``: atomic files and folders, and the rule that an output never overwrites an
   input or a folder inclino did not write (docs/robustness.md).

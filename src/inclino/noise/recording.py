@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +22,7 @@ from ..errors import InputError
 from ..io.atomic import atomic_folder, write_text_atomic
 from ..io.jsonio import json_safe
 from ..io.recording import Recording, max_rows_in_memory, read_recording, sample_rate_hz
+from ..io.rows import fill_rows, keep_rows
 from ..sensor.model import SensorModel
 from ..units import deg_to_rad, rad_to_deg
 from .characterize import (
@@ -119,25 +120,14 @@ class StaticReadings:
 def _without_fill(rec: Recording, name: str) -> tuple[Recording, str | None]:
     """``rec`` without rows reading exactly (0, 0, 0) (a fill value, never a reading at
     rest), and the note that counts them."""
-    zero = np.all(rec.accel == 0.0, axis=1)
+    zero = fill_rows(rec.accel)
     if not zero.any():
         return rec, None
     note = (
-        f"inclino: {name}: {int(zero.sum())} rows skipped: ax, ay, az all "
+        f"{name}: {int(zero.sum())} rows skipped: ax, ay, az all "
         f"exactly 0 (a fill value; first: line {int(rec.row[int(np.argmax(zero))])})"
     )
-    keep = ~zero
-    rec = replace(
-        rec,
-        accel=rec.accel[keep],
-        row=rec.row[keep],
-        **{
-            k: getattr(rec, k)[keep]
-            for k in ("t", "temperature_c", "position", "ref_pitch_deg", "ref_roll_deg")
-            if getattr(rec, k) is not None
-        },
-    )
-    return rec, note
+    return keep_rows(rec, ~zero), note
 
 
 def read_static_segments(
