@@ -12,7 +12,7 @@ import numpy as np
 
 from ..experiment.analysis import DEFAULT_CONFIDENCE, ExperimentAnalysis, analyze_recording
 from ..experiment.figures import write_experiment_figures
-from ..experiment.fit import OBSERVABLES, PARAMETER_UNITS, PARAMETERS, fit_experiment
+from ..experiment.fit import OBSERVABLES, PARAMETER_UNITS, PARAMETERS, FitResult, fit_experiment
 from ..experiment.protocol import DEFAULT_SAMPLE_RATE_HZ, get_protocol
 from ..experiment.turntable import Turntable, simulate_recording
 from ..io.atomic import atomic_folder, check_output, check_output_folder, write_text_atomic
@@ -441,6 +441,13 @@ def fit(
         data["source"] = analysis.source
         emit_json(data)
         return
+    _print_fit(analysis, result, observable)
+    for p in written:
+        click.echo(f"wrote {p}")
+
+
+def _print_fit(analysis: ExperimentAnalysis, result: FitResult, observable: str) -> None:
+    """The fit as a table of parameters and the lines that judge it."""
     click.echo(
         f"{analysis.source}: {len(analysis.stats)} positions; observable {observable}; "
         f"{analysis.skipped.describe()}"
@@ -499,5 +506,3 @@ def fit(
             f"note: only the {observable} error was fitted; the {other} curves are not "
             "expected to agree"
         )
-    for p in written:
-        click.echo(f"wrote {p}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -197,20 +198,6 @@ def command(
         raise InputError(f"--temperature-residual must be >= 0 mg, got {temperature_residual_mg}")
     cal = CalibrationResult.load(cal_path) if cal_path else None
     fmt = _format(out_path) if out_path else "csv"
-    total = _total_rows(file)
-    start = time.monotonic()
-    last = [start]
-
-    def progress(read: int) -> None:
-        now = time.monotonic()
-        if now - last[0] >= PROGRESS_EVERY_S:
-            last[0] = now
-            share = f" ({100.0 * read / total:.0f} %)" if total else ""
-            click.echo(
-                f"inclino: tilt: {read / 1e6:.1f} M samples read{share}, {now - start:.0f} s",
-                err=True,
-            )
-
     rows = iter_tilt(
         file,
         calibration=cal,
@@ -221,28 +208,10 @@ def command(
         formula=formula,  # type: ignore[arg-type]
         temperature_residual_g=temperature_residual_mg * 1e-3,
         read_options=reading.read_options(),
-        progress=progress,
+        progress=_progress(_total_rows(file)),
     )
-    summary = TiltSummary()
-    writer = _Rows(Path(out_path) if out_path else None, fmt)
     inputs = [file] + ([cal_path] if cal_path else []) + ([sensor] if sensor else [])
-    if out_path:
-        with atomic_path(out_path, force=force, inputs=inputs) as tmp:
-            writer.open(Path(tmp))
-            try:
-                for table in rows:
-                    summary.add(table)
-                    writer.write(table)
-            finally:
-                writer.close()
-    else:
-        writer.open(None)
-        for table in rows:
-            summary.add(table)
-            if not as_json:
-                writer.write(table)
-        if not as_json:
-            writer.close()
+    summary = _write_rows(rows, out_path, fmt, inputs=inputs, force=force, quiet=as_json)
     data = summary.to_dict()
     data.update(
         {
@@ -271,6 +240,57 @@ def command(
         click.echo(dumps(data))
     elif out_path:
         click.echo(_describe(data))
+
+
+def _progress(total: int | None) -> Callable[[int], None]:
+    """A progress callback: a line on stderr every PROGRESS_EVERY_S seconds."""
+    start = time.monotonic()
+    last = [start]
+
+    def progress(read: int) -> None:
+        now = time.monotonic()
+        if now - last[0] >= PROGRESS_EVERY_S:
+            last[0] = now
+            share = f" ({100.0 * read / total:.0f} %)" if total else ""
+            click.echo(
+                f"inclino: tilt: {read / 1e6:.1f} M samples read{share}, {now - start:.0f} s",
+                err=True,
+            )
+
+    return progress
+
+
+def _write_rows(
+    rows: Iterable[TiltTable],
+    out_path: str | None,
+    fmt: str,
+    *,
+    inputs: list[str],
+    force: bool,
+    quiet: bool,
+) -> TiltSummary:
+    """Write the rows to ``out_path`` (atomically), else as CSV on stdout unless ``quiet``;
+    their summary."""
+    summary = TiltSummary()
+    writer = _Rows(Path(out_path) if out_path else None, fmt)
+    if out_path:
+        with atomic_path(out_path, force=force, inputs=inputs) as tmp:
+            writer.open(Path(tmp))
+            try:
+                for table in rows:
+                    summary.add(table)
+                    writer.write(table)
+            finally:
+                writer.close()
+    else:
+        writer.open(None)
+        for table in rows:
+            summary.add(table)
+            if not quiet:
+                writer.write(table)
+        if not quiet:
+            writer.close()
+    return summary
 
 
 def _total_rows(file: str) -> int | None:
