@@ -4,6 +4,7 @@
   paper's first order, linear, unscented, Monte Carlo) behind :func:`propagate`.
 - ``budget.py``: each term of a sensor model over an attitude envelope and temperatures.
 - ``selection.py``: which catalog parts meet a tilt accuracy, and its inverse.
+- ``rows.py``: tilt error statistics as rows in degrees, each naming its sign.
 - ``candidates.py``: the inputs of a selection: the parts named, the calibration assumed.
 
 May import the foundation, ``inclino.tilt``, ``inclino.sensor``, ``inclino.calibration``
