@@ -20,6 +20,7 @@ from ..io.jsonio import json_safe
 from ..noise.characterize import MIN_STATIC_S, Characterization
 from ..noise.recording import NoiseStudy, StaticReadings, characterize_readings
 from ..noise.recording import read_static_segments as read_static_readings
+from ..sensor.model import BIAS_INSTABILITY_FACTOR
 from ..units import UG_PER_G, rad_to_deg
 from ._options import emit_json, force_option, format_table, json_option
 from ._recording_options import parse_columns
@@ -341,7 +342,7 @@ def _print_text(study: NoiseStudy, confidence: float, written: list[str]) -> Non
         line = (
             f"{a.axis}: one sample {a.sample_std_g * UG_PER_G:.4g} µg; curve minimum "
             f"{a.adev_min_g * UG_PER_G:.4g} µg at {a.tau_at_min_s:.3g} s (/0.664 = "
-            f"{a.adev_min_g / 0.664 * UG_PER_G:.4g} µg); fit from tau {a.fit_tau_range_s[0]:.3g} s"
+            f"{a.adev_min_g / BIAS_INSTABILITY_FACTOR * UG_PER_G:.4g} µg); fit from tau {a.fit_tau_range_s[0]:.3g} s"
         )
         if a.temperature is not None:
             line += (
