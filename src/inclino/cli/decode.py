@@ -152,51 +152,25 @@ def command(
     lost: list[str] = []
     chunks = _file_chunks(file) if file is not None else _port_chunks(str(port), baud, idle_s, lost)
     dec = FrameDecoder()
-    shown = 0  # frames printed so far: the only thing kept (bounded memory on any stream)
-    frames_json = as_json and not summary
-    table = not as_json and not summary
-    opened = False  # the JSON's opening or the table's header, printed with the first frame
-
-    def open_output() -> None:
-        nonlocal opened
-        if not opened:
-            opened = True
-            if frames_json:
-                click.echo('{\n  "frames": [', nl=False)
-            if table:
-                click.echo(_table_line({h: h for _, h, _ in _COLUMNS}, header=True))
-
-    def take(new: list[Frame]) -> bool:
-        nonlocal shown
-        for fr in new:
-            if count is not None and shown >= count:
-                return True
-            shown += 1
-            open_output()
-            if frames_json:
-                sep = "\n    " if shown == 1 else ",\n    "
-                click.echo(sep + dumps(frame_row(fr), indent=None), nl=False)
-            elif table:
-                click.echo(_table_line(frame_row(fr)))
-        return count is not None and shown >= count
-
+    out = _Printer(count, frames_json=as_json and not summary, table=not as_json and not summary)
     done = False
     try:
         for chunk in chunks:
-            if take(dec.feed(chunk)):
+            if out.take(dec.feed(chunk)):
                 done = True
                 break
     finally:
         chunks.close()  # closes the port at once, not when collected
     if not done:
-        take(dec.finish())
+        out.take(dec.finish())
+    shown, frames_json, table = out.shown, out.frames_json, out.table
     stats = dec.stats
     if file is not None and not shown and not stats.frames:
         raise InputError(
             f"{file}: no frame found in {stats.bytes_discarded} bytes "
             f"({stats.crc_failures} CRC failures): not the firmware's output (docs/output-frame.md)"
         )
-    open_output()
+    out.open()
     if as_json:
         tail = dumps({"stats": asdict(stats), **({"port_lost": lost[0]} if lost else {})})
         if frames_json:
@@ -211,6 +185,39 @@ def command(
             "before it are shown",
             err=True,
         )
+
+
+class _Printer:
+    """Prints frames as they are decoded (JSON list items or table rows), at most ``count``;
+    only the number shown is kept (bounded memory on any stream). The JSON's opening or the
+    table's header is printed with the first frame (or by :meth:`open`)."""
+
+    def __init__(self, count: int | None, *, frames_json: bool, table: bool) -> None:
+        self.count, self.frames_json, self.table = count, frames_json, table
+        self.shown = 0
+        self.opened = False
+
+    def open(self) -> None:
+        if not self.opened:
+            self.opened = True
+            if self.frames_json:
+                click.echo('{\n  "frames": [', nl=False)
+            if self.table:
+                click.echo(_table_line({h: h for _, h, _ in _COLUMNS}, header=True))
+
+    def take(self, new: list[Frame]) -> bool:
+        """Print the new frames; True once ``count`` frames are shown."""
+        for fr in new:
+            if self.count is not None and self.shown >= self.count:
+                return True
+            self.shown += 1
+            self.open()
+            if self.frames_json:
+                sep = "\n    " if self.shown == 1 else ",\n    "
+                click.echo(sep + dumps(frame_row(fr), indent=None), nl=False)
+            elif self.table:
+                click.echo(_table_line(frame_row(fr)))
+        return self.count is not None and self.shown >= self.count
 
 
 def _table_line(row: dict[str, Any], *, header: bool = False) -> str:
