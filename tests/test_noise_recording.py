@@ -10,7 +10,8 @@ import pytest
 
 from inclino.errors import InputError
 from inclino.noise.allan import simulate_noise
-from inclino.noise.characterize import averaging_curve, characterize
+from inclino.noise.averaging import averaging_curve
+from inclino.noise.characterize import characterize
 from inclino.noise.recording import (
     MIN_FIT_SAMPLES,
     characterize_readings,

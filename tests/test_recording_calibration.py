@@ -118,7 +118,7 @@ def test_streamed_turntable_equals_the_whole_fit(tmp_path: Path) -> None:
 def test_gravity_in_the_wrong_unit_is_refused(tmp_path: Path) -> None:
     path, _, _, _ = _turntable(tmp_path)
     with pytest.raises(InputError, match="--gravity is local gravity"):
-        calibrate_recording(str(path), method="turntable", gravity=9.81)
+        calibrate_recording(str(path), method="turntable", gravity_out=9.81)
 
 
 def test_compensate_writes_the_calibrated_recording(tmp_path: Path) -> None:

@@ -57,8 +57,9 @@ from .calibration.uncertainty import CalibratedAccelError
 from .errors import InputError
 from .flags import TiltFlag
 from .io.recording import Recording, SkipReport, iter_recording, sample_rate_hz
-from .noise.characterize import AllanModel
-from .sensor.model import BIAS_INSTABILITY_FACTOR, SensorModel
+from .noise.allan import BIAS_INSTABILITY_FACTOR
+from .noise.averaging import AllanModel
+from .sensor.model import SensorModel
 from .tilt import PitchFormula, pitch_derivatives, roll_derivatives, tilt, wrap_angle
 from .units import G_N_MPS2
 
@@ -163,7 +164,7 @@ class WindowNoise:
 
 def _has_density(model: SensorModel) -> bool:
     try:
-        model._density()
+        model.white_noise_density_g_per_rthz()
     except ValueError:
         return model.noise_density_g_per_rthz is not None
     return True
@@ -560,7 +561,7 @@ def iter_tilt(
     g_asin = 1.0
     if cal is not None:
         to_g = 1.0 / G_N_MPS2 if cal.unit_out == "mps2" else 1.0
-        g_asin = cal.gravity * to_g
+        g_asin = cal.gravity_out * to_g
     cal_error = None if cal is None else CalibratedAccelError(cal)
 
     state: dict[str, Any] = {"carry": None, "index": 0, "read": 0, "checked": False}
@@ -698,7 +699,7 @@ def calibrated_chunk(
         if not state["checked"] and rec.n:
             norms = np.linalg.norm(a if keep is None else a[keep], axis=1)
             norm = float(np.median(norms)) if norms.size else 1.0
-            g = cal.gravity * to_g
+            g = cal.gravity_out * to_g
             if not 0.5 * g <= norm <= 2.0 * g:
                 raise InputError(
                     f"{rec.source}: calibrated, the median |a| is {norm:.4g} g, not about "

@@ -242,7 +242,7 @@ def _turntable_streamed(
                     f"{file}: the turntable method needs columns ref_pitch_deg and ref_roll_deg"
                 )
             _check_gravity(gravity, chunk.unit)
-            sums = TurntableSums(unit=chunk.unit, gravity=gravity)
+            sums = TurntableSums(unit=chunk.unit, gravity_out=gravity)
         chunk = refs.keep(chunk)
         assert chunk.ref_pitch_deg is not None and chunk.ref_roll_deg is not None
         sums.add(chunk.accel, np.radians(chunk.ref_pitch_deg), np.radians(chunk.ref_roll_deg))
@@ -329,10 +329,10 @@ class StreamedMedian:
 def _check_compensated(norm: float, cal: CalibrationResult, file: str, cal_path: str) -> None:
     """The compensated median |a| must be near the calibration's gravity (a sensor mostly
     at rest, as the reader's unit check assumes): otherwise the data are not in unit_in."""
-    if not 0.5 * cal.gravity <= norm <= 2.0 * cal.gravity:
+    if not 0.5 * cal.gravity_out <= norm <= 2.0 * cal.gravity_out:
         raise InputError(
             f"{file}: compensated with {Path(cal_path).name}, the median |a| is {norm:.4g} "
-            f"{cal.unit_out}, not about {cal.gravity:g}: the data are not in the "
+            f"{cal.unit_out}, not about {cal.gravity_out:g}: the data are not in the "
             f"calibration's unit_in {cal.unit_in!r} (check --unit and the file's metadata)"
         )
 
@@ -403,7 +403,7 @@ def _calibrate(
             np.radians(rec.ref_pitch_deg),
             np.radians(rec.ref_roll_deg),
             unit=rec.unit,
-            gravity=gravity,
+            gravity_out=gravity,
             temperature_c=rec.temperature_c,
             temperature_degree=temperature_degree,
         )
@@ -425,7 +425,7 @@ def _calibrate(
                 threshold_factor=threshold_factor,
                 min_duration_s=min_static_s,
             )
-        cal = calibrate_six_position(rec.accel, sections, unit=rec.unit, gravity=gravity)
+        cal = calibrate_six_position(rec.accel, sections, unit=rec.unit, gravity_out=gravity)
     else:
         rate = sample_rate_hz(rec, rate_hz)
         if auto and parameters == "9":
@@ -436,7 +436,7 @@ def _calibrate(
                 unit=rec.unit,
                 window_s=window_s,
                 min_duration_s=min_static_s,
-                gravity=gravity,
+                gravity_out=gravity,
                 loss=loss,
             )
             say(f"threshold factor {threshold_factor:g} gave the smallest residual")
@@ -464,7 +464,7 @@ def _calibrate(
             cal = calibrate_multi_position(
                 st,
                 unit=rec.unit,
-                gravity=gravity,
+                gravity_out=gravity,
                 parameters=int(parameters),
                 reference=reference,
                 loss=loss,
@@ -512,7 +512,7 @@ def calibrate_recording(
     method: Literal["turntable", "six-position", "multi-position"],
     read_options: Mapping[str, Any] | None = None,
     rate_hz: float | None = None,
-    gravity: float | None = None,
+    gravity_out: float | None = None,
     sections_path: str | None = None,
     init_static_s: float = 2.0,
     threshold_factor: float = 4.0,
@@ -536,7 +536,7 @@ def calibrate_recording(
         Keyword options of :func:`inclino.io.recording.read_recording` (columns, unit...).
     rate_hz : float, Hz
         Where the file has no time column or rate metadata.
-    gravity : float, in the output unit
+    gravity_out : float, in the output unit
         Local gravity (default g_n: 1 g, or 9.80665 m/s^2 for a recording in m/s^2).
     init_static_s, window_s, min_static_s : float, s
         The static detector: seconds at rest at the start setting the threshold, its
@@ -559,7 +559,7 @@ def calibrate_recording(
     notes, say = _collector(notify)
     if method == "turntable" and temperature_degree == 0:  # streamed: any file size
         try:
-            cal = _turntable_streamed(path, read_options, gravity, say)
+            cal = _turntable_streamed(path, read_options, gravity_out, say)
         except InputError as exc:
             raise _named(exc, path) from None
         return RecordingCalibration(cal, method, None, {}, tuple(notes))
@@ -578,7 +578,7 @@ def calibrate_recording(
             path,
             rec,
             method,
-            gravity=gravity,
+            gravity=gravity_out,
             sections_path=sections_path,
             init_static_s=init_static_s,
             threshold_factor=threshold_factor,

@@ -16,10 +16,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
 from ..tilt import gravity_body
-from ._linear import fit_linear_moments
-from .result import UNITS_IN, CalibrationResult, default_gravity, default_unit_out
+from ._estimator import estimator_units
+from ._linear import fit_linear, fit_linear_moments
+from .result import CalibrationResult
 
-__all__ = ["TurntableSums", "calibrate_turntable", "reference_accel"]
+__all__ = ["TurntableSums", "calibrate_turntable", "reference_accel", "turntable_covariance"]
 
 #: Distinct orientations a turntable recording may hold (kept to count them): beyond it the
 #: file is not a turntable recording, and the set would grow with the file.
@@ -28,10 +29,32 @@ MAX_ORIENTATIONS = 100_000
 Array = NDArray[np.float64]
 
 
-def reference_accel(pitch_rad: ArrayLike, roll_rad: ArrayLike, gravity: float) -> Array:
+def reference_accel(pitch_rad: ArrayLike, roll_rad: ArrayLike, gravity_out: float) -> Array:
     """True specific force at rest, g (-sin theta, cos theta sin gamma, cos theta cos gamma)
-    (paper Eq. 2); shape (..., 3), in the unit of ``gravity``."""
-    return gravity * gravity_body(np.asarray(pitch_rad, float), np.asarray(roll_rad, float))
+    (paper Eq. 2); shape (..., 3), in the unit of ``gravity_out``."""
+    return gravity_out * gravity_body(np.asarray(pitch_rad, float), np.asarray(roll_rad, float))
+
+
+def turntable_covariance(
+    accel_true: ArrayLike, variance: ArrayLike, *, gravity_out: float
+) -> tuple[Array, tuple[str, ...]]:
+    """Covariance of [b, M row by row] (12, 12) the turntable fit reports for a sensor at
+    its nominal calibration (a_raw = a_true), and the fit's warnings (unexcited parameters).
+
+    Parameters
+    ----------
+    accel_true : array_like, shape (P, 3), unit_out
+        The specific force at each position (one reading per position, its mean).
+    variance : array_like, shape (3,), unit_in^2
+        Variance of each position's reading per axis: the residual variance s_i^2 of the
+        linear fit (:mod:`inclino.calibration._linear`), whose covariance is
+        s_i^2 (X^T X)^-1 where the positions excite every parameter.
+    gravity_out : float, unit_out
+    """
+    true = np.asarray(accel_true, dtype=np.float64)
+    floor = np.maximum(np.asarray(variance, dtype=np.float64), 1e-30)
+    fit = fit_linear(true, true, gravity_out=gravity_out, noise_var_floor=floor)
+    return fit.covariance, fit.warnings
 
 
 def calibrate_turntable(
@@ -41,7 +64,7 @@ def calibrate_turntable(
     *,
     unit: str,
     unit_out: str | None = None,
-    gravity: float | None = None,
+    gravity_out: float | None = None,
     temperature_c: ArrayLike | None = None,
     temperature_degree: int = 0,
 ) -> CalibrationResult:
@@ -56,7 +79,7 @@ def calibrate_turntable(
     unit : {"g", "mps2", "counts"}
     unit_out : {"g", "mps2"}, optional
         Default: ``"mps2"`` for m/s^2 input, else ``"g"``.
-    gravity : float, unit_out, optional
+    gravity_out : float, unit_out, optional
         Local gravity; default g_n.
     temperature_c : array_like, shape (N,), deg C, optional
     temperature_degree : int
@@ -67,7 +90,7 @@ def calibrate_turntable(
     CalibrationResult
         ``method="turntable"``, ``n_intervals`` = number of distinct orientations.
     """
-    sums = TurntableSums(unit=unit, unit_out=unit_out, gravity=gravity)
+    sums = TurntableSums(unit=unit, unit_out=unit_out, gravity_out=gravity_out)
     raw = np.asarray(accel, dtype=np.float64)
     if raw.ndim != 2 or raw.shape[1] != 3:
         raise InputError(f"readings must have shape (N, 3), got {raw.shape}")
@@ -83,7 +106,7 @@ def calibrate_turntable(
         from .temperature import fit_temperature
 
         temp = np.asarray(temperature_c, dtype=np.float64).reshape(-1)[ok]
-        true = reference_accel(pitch[ok], roll[ok], sums.gravity)
+        true = reference_accel(pitch[ok], roll[ok], sums.gravity_out)
         result = fit_temperature(result, raw[ok], true, temp, degree=temperature_degree)
     return result
 
@@ -97,18 +120,17 @@ class TurntableSums:
 
     Parameters
     ----------
-    unit, unit_out, gravity
+    unit, unit_out, gravity_out
         As in :func:`calibrate_turntable`.
     """
 
     def __init__(
-        self, *, unit: str, unit_out: str | None = None, gravity: float | None = None
+        self, *, unit: str, unit_out: str | None = None, gravity_out: float | None = None
     ) -> None:
-        if unit not in UNITS_IN:
-            raise InputError(f"unit must be one of {', '.join(UNITS_IN)}, got {unit!r}")
+        self.units = estimator_units(unit, unit_out, gravity_out)
         self.unit = unit
-        self.unit_out = unit_out or default_unit_out(unit)
-        self.gravity = default_gravity(self.unit_out) if gravity is None else float(gravity)
+        self.unit_out = self.units.unit_out
+        self.gravity_out = self.units.gravity_out
         self.moments = np.zeros((7, 7))
         self.n = 0
         self._orientations: set[tuple[float, float]] = set()
@@ -120,7 +142,7 @@ class TurntableSums:
         pitch = np.asarray(ref_pitch_rad, dtype=np.float64).reshape(-1)
         roll = np.asarray(ref_roll_rad, dtype=np.float64).reshape(-1)
         ok = np.all(np.isfinite(raw), axis=1) & np.isfinite(pitch) & np.isfinite(roll)
-        true = reference_accel(pitch[ok], roll[ok], self.gravity)
+        true = reference_accel(pitch[ok], roll[ok], self.gravity_out)
         z = np.column_stack([raw[ok], true, np.ones(true.shape[0])])
         self.moments += z.T @ z
         self.n += int(true.shape[0])
@@ -141,14 +163,11 @@ class TurntableSums:
                 f"turntable calibration needs at least 4 distinct orientations, found "
                 f"{n_orient}: record positions that point each axis up and down"
             )
-        fit = fit_linear_moments(self.moments, self.n, gravity=self.gravity)
-        return CalibrationResult(
+        fit = fit_linear_moments(self.moments, self.n, gravity_out=self.gravity_out)
+        return self.units.result(
+            "turntable",
             bias=fit.bias,
             matrix=fit.matrix,
-            unit_in=self.unit,
-            unit_out=self.unit_out,
-            method="turntable",
-            gravity=self.gravity,
             residual_rms=fit.residual_rms,
             parameter_covariance=fit.covariance,
             n_samples=self.n,

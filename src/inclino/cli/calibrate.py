@@ -35,7 +35,9 @@ def _note(message: str) -> None:
 def _print_result(cal: CalibrationResult, sections: list[dict[str, Any]]) -> None:
     std = cal.parameter_std
     u_in, u_out = cal.unit_in, cal.unit_out
-    click.echo(f"method: {cal.method}   unit: {u_in} -> {u_out}   gravity: {cal.gravity:g} {u_out}")
+    click.echo(
+        f"method: {cal.method}   unit: {u_in} -> {u_out}   gravity: {cal.gravity_out:g} {u_out}"
+    )
     click.echo(f"samples: {cal.n_samples}   intervals: {cal.n_intervals}")
     click.echo(f"bias b ({u_in}):")
     for i, ax in enumerate("xyz"):
@@ -190,7 +192,7 @@ def command(
         method=method,  # type: ignore[arg-type]
         read_options=reading.read_options(),
         rate_hz=rate_hz,
-        gravity=gravity,
+        gravity_out=gravity,
         sections_path=sections_path,
         init_static_s=init_static_s,
         threshold_factor=threshold_factor,

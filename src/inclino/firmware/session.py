@@ -21,7 +21,7 @@ from typing import Any, Protocol
 
 from ..errors import InputError
 from ..sensor.model import SensorModel
-from .chain import FirmwareConfig
+from .blocks import FirmwareConfig
 from .header import FirmwareCalibration, load_firmware_calibration
 from .live import HostTilt, LiveDecoder, LiveRecord, LiveStats, RateMeter, Recorder
 

@@ -25,19 +25,15 @@ from ..io.recording import Recording, max_rows_in_memory, read_recording, sample
 from ..io.rows import fill_rows, keep_rows
 from ..sensor.model import SensorModel
 from ..units import deg_to_rad, rad_to_deg
-from .characterize import (
-    MIN_STATIC_S,
-    MIN_STATIC_SAMPLES,
+from .averaging import (
     AllanModel,
     AveragingCurve,
     AveragingTarget,
-    Characterization,
-    StaticSegments,
     averaging_curve,
     averaging_time_for,
-    characterize,
-    find_static_segments,
 )
+from .characterize import Characterization, characterize
+from .segments import MIN_STATIC_S, MIN_STATIC_SAMPLES, StaticSegments, find_static_segments
 
 __all__ = [
     "MIN_FIT_SAMPLES",
@@ -148,7 +144,7 @@ def read_static_segments(
 
     ``sections`` is a JSON file ``{"name": {"start": i, "end": j}, ...}`` of sample indices
     (end exclusive); ``use`` a subset of its names. Without it the static segments are found
-    (:func:`inclino.noise.characterize.find_static_segments`, the first ``init_static_s``
+    (:func:`inclino.noise.segments.find_static_segments`, the first ``init_static_s``
     seconds at rest setting the threshold), none shorter than ``min_static_s`` (s); given
     sections are taken as static, their runs of fewer than MIN_STATIC_SAMPLES samples left
     out. Every segment is split where the recording has a gap (:func:`split_at_gaps`).
