@@ -12,13 +12,13 @@ import numpy as np
 
 from ..experiment.analysis import DEFAULT_CONFIDENCE, ExperimentAnalysis, analyze_recording
 from ..experiment.figures import write_experiment_figures
-from ..experiment.fit import OBSERVABLES, PARAMETER_UNITS, PARAMETERS, fit_experiment
+from ..experiment.fit import OBSERVABLES, PARAMETER_UNITS, PARAMETERS, FitResult, fit_experiment
 from ..experiment.protocol import DEFAULT_SAMPLE_RATE_HZ, get_protocol
 from ..experiment.turntable import Turntable, simulate_recording
 from ..io.atomic import atomic_folder, check_output, check_output_folder, write_text_atomic
 from ..io.recording import UNITS
 from ..sensor.error_source import AccelErrorSource, GaussianAccelError
-from ._options import FloatTriple, emit_json, force_option, format_table, relocated
+from ._options import FloatTriple, emit_json, force_option, format_table, json_option, relocated
 
 __all__ = ["command"]
 
@@ -201,7 +201,7 @@ def command() -> None:
     help="Recording to write (.csv or .parquet).",
 )
 @force_option
-@click.option("--json", "as_json", is_flag=True, help="Print a JSON summary.")
+@json_option("Print a JSON summary.")
 def simulate(
     protocol: str,
     sensor: str | None,
@@ -337,9 +337,7 @@ def _note_skipped(analysis: ExperimentAnalysis) -> None:
     help="Write Figs 7-9 (PNG and CSV) and positions.json here.",
 )
 @force_option
-@click.option(
-    "--json", "as_json", is_flag=True, help="Print one JSON object per position (a list)."
-)
+@json_option("Print one JSON object per position (a list).")
 def analyze(
     file: Path,
     sensor: str | None,
@@ -409,7 +407,7 @@ def _json_text(rows: list[dict[str, Any]]) -> str:
     help="Write Figs 7-9 with the fitted model beside the data.",
 )
 @force_option
-@click.option("--json", "as_json", is_flag=True, help="Print the fit as JSON.")
+@json_option("Print the fit as JSON.")
 def fit(
     file: Path,
     observable: str,
@@ -443,6 +441,13 @@ def fit(
         data["source"] = analysis.source
         emit_json(data)
         return
+    _print_fit(analysis, result, observable)
+    for p in written:
+        click.echo(f"wrote {p}")
+
+
+def _print_fit(analysis: ExperimentAnalysis, result: FitResult, observable: str) -> None:
+    """The fit as a table of parameters and the lines that judge it."""
     click.echo(
         f"{analysis.source}: {len(analysis.stats)} positions; observable {observable}; "
         f"{analysis.skipped.describe()}"
@@ -501,5 +506,3 @@ def fit(
             f"note: only the {observable} error was fitted; the {other} curves are not "
             "expected to agree"
         )
-    for p in written:
-        click.echo(f"wrote {p}")

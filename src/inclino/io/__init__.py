@@ -5,6 +5,7 @@
   in chunks, and written: the public names of ``format.py`` (columns, units, limits,
   ``SkipReport``, ``Recording``), ``reader.py`` (over ``_rows.py``, ``_csv.py``,
   ``_parquet.py``) and ``writer.py``.
+- ``rows.py``: rows of a recording kept or dropped (fill values), every column alike.
 - ``jsonio.py``: JSON that is always valid (non-finite numbers become ``null``).
 - ``atomic.py``: atomic files and folders, and the rule that an output never overwrites an
   input or a folder inclino did not write (docs/robustness.md).
