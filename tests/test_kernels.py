@@ -215,6 +215,37 @@ def test_float32_atan2_within_2_ulp_of_mpmath_on_random_pairs(isa: str) -> None:
     assert u.max() <= 2.0, (u.max(), y[np.argmax(u)], x[np.argmax(u)])
 
 
+def test_tilt_bits_do_not_depend_on_the_other_vectors_of_a_run(isa: str) -> None:
+    """The first pass computes a run's angles with a float32 atan2 for finite, non-zero
+    arguments (kernels_impl.h, atan2f_finite), valid where every vector of the run is
+    proven ordinary; a run that holds one special vector is computed again with the atan2
+    for any input (atan2f_p). The two give the same bits on ordinary vectors."""
+    rng = np.random.default_rng(182)
+    v = rng.normal(size=(20_000, 3))
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    v = v[np.abs(v[:, 0]) < 0.95]  # |pitch| < 72 deg: no flag, in the asin's domain
+    special = np.zeros(len(v), bool)
+    special[::300] = True  # one in every run of 512 vectors, and in the padded tail
+    for dtype in (np.float32, np.float64):
+        a = v.astype(dtype)
+        b = a.copy()
+        b[special] = np.array([[np.nan, 0, 1], [0, 0, 0], [np.inf, 1, 1]], dtype)[
+            np.arange(special.sum()) % 3
+        ]
+        for pf, rf in (("atan2", "atan2"), ("atan2", "regularized"), ("asin", "atan2")):
+            kw = dict(pitch_formula=pf, roll_formula=rf)
+            clean = tilt(a, **kw)
+            with np.errstate(all="ignore"):
+                mixed = tilt(b, **kw)
+            assert not np.any(clean.flags) and np.all(mixed.flags[special])
+            for name in ("pitch", "roll"):
+                np.testing.assert_array_equal(
+                    getattr(mixed, name)[~special].view(f"u{a.itemsize}"),
+                    getattr(clean, name)[~special].view(f"u{a.itemsize}"),
+                )
+            np.testing.assert_array_equal(mixed.flags[~special], clean.flags[~special])
+
+
 def test_the_flags_edges_are_covered() -> None:
     """The edge inputs reach every flag the tilt sets, on both sides of the near limit."""
     for dtype in (np.float64, np.float32):

@@ -45,6 +45,21 @@ static inline __attribute__((always_inline)) float KSFX(atan2f_d)(float yf, floa
     return (float)copysign(r, (double)yf);
 }
 
+/* the bits of a float32, and back */
+static inline __attribute__((always_inline)) uint32_t KSFX(f2u)(float f)
+{
+    uint32_t u;
+    memcpy(&u, &f, sizeof u);
+    return u;
+}
+
+static inline __attribute__((always_inline)) float KSFX(u2f)(uint32_t u)
+{
+    float f;
+    memcpy(&f, &u, sizeof f);
+    return f;
+}
+
 /* The float32 kernels' atan2, all in float32 (8 lanes under AVX2): t = min / max of |y|,
  * |x| in [0, 1]; atan t = t + t s P(s), s = t^2, P of degree 8 with float32 coefficients
  * (minimax of the relative error by Lawson iterations, each coefficient rounded to float32
@@ -53,18 +68,26 @@ static inline __attribute__((always_inline)) float KSFX(atan2f_d)(float yf, floa
  * (t + c), base 0, pi/2, pi (pi/2 as two floats), with the first sum's rounding recovered
  * exactly (Fast2Sum), and the sign of y. Error: at most 1.07 ulp with FMA, 1.46 without,
  * measured on 2e7 random float32 pairs against the double atan2 and within 2 ulp of mpmath
- * on the tests' sphere and edges (tests/test_kernels.py). inf, NaN and signed zeros as
- * atan2's (C99 Annex F). Branch-free: the vectoriser if-converts every select. */
-static inline __attribute__((always_inline)) float KSFX(atan2f_p)(float y, float x)
+ * on the tests' sphere and edges (tests/test_kernels.py). Branch-free: the vectoriser
+ * if-converts every select.
+ * careful (a constant): inf, NaN and signed zeros as atan2's (C99 Annex F). Without it the
+ * same arithmetic, valid only where 0 < max(|y|, |x|) < inf and neither is NaN (the tilt
+ * loop's first pass, whose runs are proven to hold only such inputs; a run that is not
+ * proven is computed again with careful = 1). The two agree bit for bit on those inputs:
+ * careful only adds selects for the others. */
+static inline __attribute__((always_inline)) float KSFX(atan2f_core)(float y, float x,
+                                                                     const int careful)
 {
     const float ay = fabsf(y), ax = fabsf(x);
     const int swap = ay > ax;
     const float mn = swap ? ax : ay, mx = swap ? ay : ax;
-    /* inf/inf: t = 1; 0/0: t = 0; NaN propagates through the quotient */
-    const int both_inf = (mn == INFINITY);
-    float t = mx > 0.0f ? mn / mx : 0.0f;
-    t = both_inf ? 1.0f : t;
-    t = (mn != mn) | (mx != mx) ? x + y : t;
+    float t = mn / mx;
+    if (careful) {
+        /* inf/inf: t = 1; 0/0: t = 0; NaN propagates through the quotient */
+        t = mx > 0.0f ? t : 0.0f;
+        t = mn == INFINITY ? 1.0f : t;
+        t = (mn != mn) | (mx != mx) ? x + y : t;
+    }
     const float s = t * t;
     float p = -1.790125505e-03f;
     p = KSFX_FMAF(p, s, 1.089856680e-02f);
@@ -81,19 +104,33 @@ static inline __attribute__((always_inline)) float KSFX(atan2f_p)(float y, float
      * atan(t + d) = atan t + d / (1 + t^2) */
     const float rem = KSFX_FMAF(-t, mx, mn);
     const float d = rem / KSFX_FMAF(mx, s, mx);
-    c += (mx > 0.0f) & (mx < INFINITY) ? d : 0.0f; /* NaN fails both */
+    c += !careful || ((mx > 0.0f) & (mx < INFINITY)) ? d : 0.0f; /* NaN fails both */
 #endif
-    /* result = base + sgn (t + c): base 0, pi/2 (swap), pi (x < 0), pi/2 (both) */
-    const int neg = copysignf(1.0f, x) < 0.0f;
-    const float sgn = (swap ^ neg) ? -1.0f : 1.0f;
+    /* result = base + sgn (t + c): base 0, pi/2 (swap), pi (x < 0), pi/2 (both); the sign
+     * flips and the base selects on the bits (sign of x: x < 0 or -0, or a NaN's) */
+    const uint32_t xb = KSFX(f2u)(x);
+    const uint32_t negm = 0u - (xb >> 31); /* all ones where x has its sign bit */
+    const uint32_t flip = (xb & 0x80000000u) ^ (swap ? 0x80000000u : 0u);
     const float hpi_hi = 1.57079637e+00f, hpi_lo = -4.37113883e-08f;
-    const float bhi = swap ? hpi_hi : (neg ? 2.0f * hpi_hi : 0.0f);
-    const float blo = swap ? hpi_lo : (neg ? 2.0f * hpi_lo : 0.0f);
-    const float st = sgn * t, sc = sgn * c;
+    const float bhi = swap ? hpi_hi : KSFX(u2f)(KSFX(f2u)(2.0f * hpi_hi) & negm);
+    const float blo = swap ? hpi_lo : KSFX(u2f)(KSFX(f2u)(2.0f * hpi_lo) & negm);
+    const float st = KSFX(u2f)(KSFX(f2u)(t) ^ flip), sc = KSFX(u2f)(KSFX(f2u)(c) ^ flip);
     const float h = bhi + st;
     const float err = (bhi - h) + st;      /* exact (Fast2Sum: |bhi| >= |st| or bhi = 0) */
     const float r = h + ((blo + sc) + err);
     return copysignf(r, y);
+}
+
+/* atan2 of any float32 pair (see atan2f_core) */
+static inline __attribute__((always_inline)) float KSFX(atan2f_p)(float y, float x)
+{
+    return KSFX(atan2f_core)(y, x, 1);
+}
+
+/* atan2 where 0 < max(|y|, |x|) < inf, no NaN (see atan2f_core) */
+static inline __attribute__((always_inline)) float KSFX(atan2f_finite)(float y, float x)
+{
+    return KSFX(atan2f_core)(y, x, 0);
 }
 
 /* The float32 kernels' asin: the double one (vector math library), rounded once. */
@@ -121,6 +158,24 @@ static inline __attribute__((always_inline)) float KSFX(asinf_d)(float u)
 #undef INCLINO_ASIN
 #undef INCLINO_TMAX
 
+/* Again with the atan2 for finite, non-zero arguments (only its angles are used: the tilt
+ * loop's first pass); without INCLINO_ATAN2F_DOUBLE. */
+#ifndef INCLINO_ATAN2F_DOUBLE
+#define INCLINO_T float
+#define INCLINO_SFX(name) KSFX(name##_ffin)
+#define INCLINO_SQRT sqrtf
+#define INCLINO_ATAN2 KSFX(atan2f_finite)
+#define INCLINO_ASIN KSFX(asinf_d)
+#define INCLINO_TMAX 3.40282347e+38f
+#include "inclino_formulas_t.h"
+#undef INCLINO_T
+#undef INCLINO_SFX
+#undef INCLINO_SQRT
+#undef INCLINO_ATAN2
+#undef INCLINO_ASIN
+#undef INCLINO_TMAX
+#endif
+
 /* ---- tilt: (n, 3) vectors -> pitch, roll, flags (inclino_tilt1, inclino_formulas.h) ---- */
 /* Two passes over runs of INCLINO_TILT_RUN vectors, the run staying in L1 cache: the angles
  * (the vector math calls, with few values live across them), then the flags and their NaNs
@@ -129,11 +184,16 @@ static inline __attribute__((always_inline)) float KSFX(asinf_d)(float u)
  * vector: lo <= |a|^2 <= hi (non-zero, finite, no under- or overflow below), a_y^2 + a_z^2
  * > K |a|^2 with K = cos_near^2 (1 + 1e-5) (so sqrt((a_y^2 + a_z^2) / |a|^2), rounded twice,
  * is still >= cos_near: the margin is far above the few roundings; and a_y, a_z are not
- * both 0), and for the asin pitch -1 <= -a_x / g <= 1. A NaN fails every comparison. */
-#define INCLINO_TILT_LOOP(T, ANGLES, FLAGS, PF, RF)                                                   \
+ * both 0), and for the asin pitch -1 <= -a_x / g <= 1. A NaN fails every comparison.
+ * The first pass's ANGLES may assume what the proof gives: every atan2 argument finite and
+ * not both 0 (pitch: |a|^2 >= lo; roll: a_y^2 + a_z^2 > 0; the regularised roll's
+ * sqrt(a_z^2 + mu a_x^2) finite since 0 <= mu <= 1e8, else no run is proven, fin_ok). In a
+ * run that is not proven, the second pass computes the angles again with REDO (the
+ * formulas for any input; bit for bit the same values where ANGLES was valid). */
+#define INCLINO_TILT_LOOP(T, ANGLES, REDO, FLAGS, PF, RF)                                   \
     for (size_t r0 = s; r0 < e; r0 += INCLINO_TILT_RUN) {                                   \
         const size_t r1 = r0 + INCLINO_TILT_RUN < e ? r0 + INCLINO_TILT_RUN : e;            \
-        int clear = 1;                                                                      \
+        int clear = fin_ok;                                                                 \
         _Pragma("omp simd reduction(& : clear)") for (size_t i = r0; i < r1; ++i)           \
         {                                                                                   \
             const T ax = a[3 * i], ay = a[3 * i + 1], az = a[3 * i + 2];                    \
@@ -141,7 +201,7 @@ static inline __attribute__((always_inline)) float KSFX(asinf_d)(float u)
             const T u = -ax / g;                                                            \
             clear &= (norm2 >= lo) & (norm2 <= hi) & (yz2 > k_near * norm2) &               \
                      (!(PF) | ((u >= (T)-1) & (u <= (T)1)));                                \
-            ANGLES(ax, ay, az, PF, RF, g, mu, pitch + i, roll + i);      \
+            ANGLES(ax, ay, az, PF, RF, g, mu, pitch + i, roll + i);                         \
         }                                                                                   \
         if (clear) {                                                                        \
             memset(flags + r0, 0, r1 - r0);                                                 \
@@ -149,16 +209,20 @@ static inline __attribute__((always_inline)) float KSFX(asinf_d)(float u)
         }                                                                                   \
         _Pragma("omp simd") for (size_t i = r0; i < r1; ++i)                                \
         {                                                                                   \
-            flags[i] = FLAGS(a[3 * i], a[3 * i + 1], a[3 * i + 2], PF, RF, \
-                                                g, mu, cos_near, pitch + i, roll + i);      \
+            const T ax = a[3 * i], ay = a[3 * i + 1], az = a[3 * i + 2];                    \
+            REDO(ax, ay, az, PF, RF, g, mu, pitch + i, roll + i);                           \
+            flags[i] = FLAGS(ax, ay, az, PF, RF, g, mu, cos_near, pitch + i, roll + i);     \
         }                                                                                   \
     }
+
+/* REDO where ANGLES is valid for any input */
+#define INCLINO_TILT_NO_REDO(ax, ay, az, pf, rf, g, mu, pitch, roll) ((void)0)
 
 /* tilt of vectors [s, e): runs of whole INCLINO_TILT_PAD vectors in place; the last
  * (e - s) % INCLINO_TILT_PAD through a padded copy, so that every vector goes through the
  * same vector code (a scalar remainder loop would call the scalar libm, whose last bit can
  * differ): a vector's result never depends on where it sits in the array. */
-#define INCLINO_TILT_FN(T, SUF, ANGLES, FLAGS)                                                \
+#define INCLINO_TILT_FN(T, SUF, ANGLES, REDO, FLAGS)                                                \
     static void KSFX(tilt_runs_##SUF)(const T *restrict a, size_t s, size_t e,                \
                                       T *restrict pitch, T *restrict roll,                    \
                                       uint8_t *restrict flags, int pf, int rf, T g, T mu,     \
@@ -167,14 +231,15 @@ static inline __attribute__((always_inline)) float KSFX(asinf_d)(float u)
         const T lo = (T)(sizeof(T) == 8 ? 1e-290 : 1e-30);                                    \
         const T hi = (T)(sizeof(T) == 8 ? 1e290 : 1e30);                                      \
         const T k_near = cos_near * cos_near * (T)1.00001;                                    \
+        const int fin_ok = !rf || ((mu >= (T)0) & (mu <= (T)1e8));                            \
         if (!pf && !rf) {                                                                     \
-            INCLINO_TILT_LOOP(T, ANGLES, FLAGS, 0, 0)                                         \
+            INCLINO_TILT_LOOP(T, ANGLES, REDO, FLAGS, 0, 0)                                         \
         } else if (pf && !rf) {                                                               \
-            INCLINO_TILT_LOOP(T, ANGLES, FLAGS, 1, 0)                                         \
+            INCLINO_TILT_LOOP(T, ANGLES, REDO, FLAGS, 1, 0)                                         \
         } else if (!pf && rf) {                                                               \
-            INCLINO_TILT_LOOP(T, ANGLES, FLAGS, 0, 1)                                         \
+            INCLINO_TILT_LOOP(T, ANGLES, REDO, FLAGS, 0, 1)                                         \
         } else {                                                                              \
-            INCLINO_TILT_LOOP(T, ANGLES, FLAGS, 1, 1)                                         \
+            INCLINO_TILT_LOOP(T, ANGLES, REDO, FLAGS, 1, 1)                                         \
         }                                                                                     \
     }                                                                                         \
     static void KSFX(tilt_##SUF)(const T *restrict a, size_t s, size_t e, T *restrict pitch,  \
@@ -198,8 +263,14 @@ static inline __attribute__((always_inline)) float KSFX(asinf_d)(float u)
         }                                                                                     \
     }
 
-INCLINO_TILT_FN(double, d, inclino_tilt_angles_d, inclino_tilt_flags_d)
-INCLINO_TILT_FN(float, f, KSFX(inclino_tilt_angles_f), KSFX(inclino_tilt_flags_f))
+INCLINO_TILT_FN(double, d, inclino_tilt_angles_d, INCLINO_TILT_NO_REDO, inclino_tilt_flags_d)
+#ifdef INCLINO_ATAN2F_DOUBLE
+INCLINO_TILT_FN(float, f, KSFX(inclino_tilt_angles_f), INCLINO_TILT_NO_REDO,
+                KSFX(inclino_tilt_flags_f))
+#else
+INCLINO_TILT_FN(float, f, KSFX(inclino_tilt_angles_ffin), KSFX(inclino_tilt_angles_f),
+                KSFX(inclino_tilt_flags_f))
+#endif
 
 /* ---- calibration: a_cal = M (a_raw - b) (inclino_cal_apply1, inclino_formulas.h) ---- */
 #define INCLINO_CAL_FN(T, SUF)                                                             \
