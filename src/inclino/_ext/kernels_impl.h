@@ -176,6 +176,44 @@ static inline __attribute__((always_inline)) float KSFX(asinf_d)(float u)
 #undef INCLINO_TMAX
 #endif
 
+/* The first pass's float32 loads under AVX2: n (a multiple of 8) vectors a[3 i + k] into
+ * x[i], y[i], z[i], by 128-bit loads and in-lane shuffles (the vectoriser's stride-3 loads
+ * take lane-crossing permutes, which compete with the atan2 for the same ports). */
+#if KSFX_AVX2_INTRINSICS
+#define KSFX_TILT_SOA 1
+static inline __attribute__((always_inline)) void KSFX(deint3_f)(const float *restrict p,
+                                                                 size_t n, float *restrict x,
+                                                                 float *restrict y,
+                                                                 float *restrict z)
+{
+    for (size_t i = 0; i < n; i += 8, p += 24) {
+        /* lanes: x0 y0 z0 x1 | x4 y4 z4 x5, y1 z1 x2 y2 | y5 z5 x6 y6, z2 x3 y3 z3 | z6 x7 y7 z7 */
+        const __m256 m03 = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(p)),
+                                                _mm_loadu_ps(p + 12), 1);
+        const __m256 m14 = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(p + 4)),
+                                                _mm_loadu_ps(p + 16), 1);
+        const __m256 m25 = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(p + 8)),
+                                                _mm_loadu_ps(p + 20), 1);
+        const __m256 xy = _mm256_shuffle_ps(m14, m25, _MM_SHUFFLE(2, 1, 3, 2)); /* x2 y2 x3 y3 */
+        const __m256 yz = _mm256_shuffle_ps(m03, m14, _MM_SHUFFLE(1, 0, 2, 1)); /* y0 z0 y1 z1 */
+        _mm256_storeu_ps(x + i, _mm256_shuffle_ps(m03, xy, _MM_SHUFFLE(2, 0, 3, 0)));
+        _mm256_storeu_ps(y + i, _mm256_shuffle_ps(yz, xy, _MM_SHUFFLE(3, 1, 2, 0)));
+        _mm256_storeu_ps(z + i, _mm256_shuffle_ps(yz, m25, _MM_SHUFFLE(3, 0, 3, 1)));
+    }
+}
+#else
+#define KSFX_TILT_SOA 0
+static inline void KSFX(deint3_f)(const float *restrict p, size_t n, float *restrict x,
+                                  float *restrict y, float *restrict z)
+{
+    for (size_t i = 0; i < n; ++i) {
+        x[i] = p[3 * i];
+        y[i] = p[3 * i + 1];
+        z[i] = p[3 * i + 2];
+    }
+}
+#endif
+
 /* ---- tilt: (n, 3) vectors -> pitch, roll, flags (inclino_tilt1, inclino_formulas.h) ---- */
 /* Two passes over runs of INCLINO_TILT_RUN vectors, the run staying in L1 cache: the angles
  * (the vector math calls, with few values live across them), then the flags and their NaNs
@@ -190,13 +228,19 @@ static inline __attribute__((always_inline)) float KSFX(asinf_d)(float u)
  * sqrt(a_z^2 + mu a_x^2) finite since 0 <= mu <= 1e8, else no run is proven, fin_ok). In a
  * run that is not proven, the second pass computes the angles again with REDO (the
  * formulas for any input; bit for bit the same values where ANGLES was valid). */
-#define INCLINO_TILT_LOOP(T, ANGLES, REDO, FLAGS, PF, RF)                                   \
+#define INCLINO_TILT_LOOP(T, SOA, ANGLES, REDO, FLAGS, PF, RF)                              \
     for (size_t r0 = s; r0 < e; r0 += INCLINO_TILT_RUN) {                                   \
         const size_t r1 = r0 + INCLINO_TILT_RUN < e ? r0 + INCLINO_TILT_RUN : e;            \
         int clear = fin_ok;                                                                 \
+        if (SOA) {                                                                          \
+            KSFX(deint3_f)((const float *)(const void *)(a + 3 * r0), r1 - r0,              \
+                           (float *)(void *)sx, (float *)(void *)sy, (float *)(void *)sz);  \
+        }                                                                                   \
         _Pragma("omp simd reduction(& : clear)") for (size_t i = r0; i < r1; ++i)           \
         {                                                                                   \
-            const T ax = a[3 * i], ay = a[3 * i + 1], az = a[3 * i + 2];                    \
+            const T ax = (SOA) ? sx[i - r0] : a[3 * i];                                     \
+            const T ay = (SOA) ? sy[i - r0] : a[3 * i + 1];                                 \
+            const T az = (SOA) ? sz[i - r0] : a[3 * i + 2];                                 \
             const T yz2 = ay * ay + az * az, norm2 = (ax * ax + ay * ay) + az * az;         \
             const T u = -ax / g;                                                            \
             clear &= (norm2 >= lo) & (norm2 <= hi) & (yz2 > k_near * norm2) &               \
@@ -222,7 +266,7 @@ static inline __attribute__((always_inline)) float KSFX(asinf_d)(float u)
  * (e - s) % INCLINO_TILT_PAD through a padded copy, so that every vector goes through the
  * same vector code (a scalar remainder loop would call the scalar libm, whose last bit can
  * differ): a vector's result never depends on where it sits in the array. */
-#define INCLINO_TILT_FN(T, SUF, ANGLES, REDO, FLAGS)                                                \
+#define INCLINO_TILT_FN(T, SUF, SOA, ANGLES, REDO, FLAGS)                                   \
     static void KSFX(tilt_runs_##SUF)(const T *restrict a, size_t s, size_t e,                \
                                       T *restrict pitch, T *restrict roll,                    \
                                       uint8_t *restrict flags, int pf, int rf, T g, T mu,     \
@@ -232,14 +276,16 @@ static inline __attribute__((always_inline)) float KSFX(asinf_d)(float u)
         const T hi = (T)(sizeof(T) == 8 ? 1e290 : 1e30);                                      \
         const T k_near = cos_near * cos_near * (T)1.00001;                                    \
         const int fin_ok = !rf || ((mu >= (T)0) & (mu <= (T)1e8));                            \
+        T sx[(SOA) ? INCLINO_TILT_RUN : 1], sy[(SOA) ? INCLINO_TILT_RUN : 1];                 \
+        T sz[(SOA) ? INCLINO_TILT_RUN : 1];                                                   \
         if (!pf && !rf) {                                                                     \
-            INCLINO_TILT_LOOP(T, ANGLES, REDO, FLAGS, 0, 0)                                         \
+            INCLINO_TILT_LOOP(T, SOA, ANGLES, REDO, FLAGS, 0, 0)                                         \
         } else if (pf && !rf) {                                                               \
-            INCLINO_TILT_LOOP(T, ANGLES, REDO, FLAGS, 1, 0)                                         \
+            INCLINO_TILT_LOOP(T, SOA, ANGLES, REDO, FLAGS, 1, 0)                                         \
         } else if (!pf && rf) {                                                               \
-            INCLINO_TILT_LOOP(T, ANGLES, REDO, FLAGS, 0, 1)                                         \
+            INCLINO_TILT_LOOP(T, SOA, ANGLES, REDO, FLAGS, 0, 1)                                         \
         } else {                                                                              \
-            INCLINO_TILT_LOOP(T, ANGLES, REDO, FLAGS, 1, 1)                                         \
+            INCLINO_TILT_LOOP(T, SOA, ANGLES, REDO, FLAGS, 1, 1)                                         \
         }                                                                                     \
     }                                                                                         \
     static void KSFX(tilt_##SUF)(const T *restrict a, size_t s, size_t e, T *restrict pitch,  \
@@ -263,14 +309,15 @@ static inline __attribute__((always_inline)) float KSFX(asinf_d)(float u)
         }                                                                                     \
     }
 
-INCLINO_TILT_FN(double, d, inclino_tilt_angles_d, INCLINO_TILT_NO_REDO, inclino_tilt_flags_d)
+INCLINO_TILT_FN(double, d, 0, inclino_tilt_angles_d, INCLINO_TILT_NO_REDO, inclino_tilt_flags_d)
 #ifdef INCLINO_ATAN2F_DOUBLE
-INCLINO_TILT_FN(float, f, KSFX(inclino_tilt_angles_f), INCLINO_TILT_NO_REDO,
+INCLINO_TILT_FN(float, f, KSFX_TILT_SOA, KSFX(inclino_tilt_angles_f), INCLINO_TILT_NO_REDO,
                 KSFX(inclino_tilt_flags_f))
 #else
-INCLINO_TILT_FN(float, f, KSFX(inclino_tilt_angles_ffin), KSFX(inclino_tilt_angles_f),
-                KSFX(inclino_tilt_flags_f))
+INCLINO_TILT_FN(float, f, KSFX_TILT_SOA, KSFX(inclino_tilt_angles_ffin),
+                KSFX(inclino_tilt_angles_f), KSFX(inclino_tilt_flags_f))
 #endif
+#undef KSFX_TILT_SOA
 
 /* ---- calibration: a_cal = M (a_raw - b) (inclino_cal_apply1, inclino_formulas.h) ---- */
 #define INCLINO_CAL_FN(T, SUF)                                                             \
