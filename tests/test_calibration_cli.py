@@ -12,9 +12,9 @@ from inclino.calibration import CalibrationResult, TemperatureModel
 from inclino.calibration.simulate import random_orientations, simulate_recording
 from inclino.cli.main import main
 from inclino.experiment.fit import LinearAccelError
-from inclino.experiment.protocol import paper_roll
 from inclino.experiment.turntable import simulate_recording as turntable_recording
 from inclino.io.recording import read_recording
+from inclino.protocol import paper_roll
 
 M_TRUE = np.array([[1.02, 0.004, -0.006], [0.0, 0.985, 0.003], [0.0, 0.0, 1.01]])
 B_TRUE = np.array([0.02, -0.015, 0.03])

@@ -10,9 +10,9 @@ from inclino.calibration.turntable import reference_accel
 from inclino.design.propagation import propagate
 from inclino.errors import InputError
 from inclino.experiment.fit import LinearAccelError
-from inclino.experiment.protocol import paper_pitch, paper_roll, protocol_from_degrees
 from inclino.experiment.turntable import simulate_recording
 from inclino.io.recording import read_recording
+from inclino.protocol import paper_pitch, paper_roll, protocol_from_degrees
 from inclino.tilt import tilt, wrap_angle
 
 # The sensor of these tests: a_raw = T a_true + b + n, with T = I + diag(s) + misalignment.

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from inclino.noise.allan import BIAS_INSTABILITY_FACTOR, overlapping_adev, simulate_noise
+from inclino.noise.allan import overlapping_adev, simulate_noise
 from inclino.noise.averaging import AllanModel, averaging_curve, averaging_time_for
 from inclino.noise.characterize import characterize
 from inclino.noise.fit import filter_onset_tau_s, fit_noise_terms
-from inclino.units import deg_to_rad
+from inclino.units import BIAS_INSTABILITY_FACTOR, deg_to_rad
 
 RATE_HZ = 100.0
 # One-sided ND (g/sqrt(Hz)), bias instability B (g), random walk K (g/sqrt(s)): white

@@ -315,7 +315,7 @@ def test_confidence_intervals_cover_at_their_level(tmp_path: Path) -> None:
     """Seeded Monte Carlo: over k positions the 95 % intervals of the mean and of the
     standard deviation contain the model's value in a fraction 0.95 +/- 4 sqrt(0.95 0.05 / k)
     (binomial). The exact model is the truth here to well below one standard error."""
-    from inclino.experiment.protocol import protocol_from_degrees
+    from inclino.protocol import protocol_from_degrees
 
     k = 1500
     rng = np.random.default_rng(99)

@@ -17,7 +17,7 @@ from inclino.experiment import (
     simulate_recording,
 )
 from inclino.experiment.fit import PARAMETERS, LinearAccelError, fit_experiment, identifiability
-from inclino.experiment.protocol import protocol_from_degrees
+from inclino.protocol import protocol_from_degrees
 
 MIS = np.array([[0.0, 0.002, -0.003], [0.001, 0.0, 0.004], [-0.002, 0.003, 0.0]])
 TRUE = LinearAccelError(

@@ -92,7 +92,7 @@ def test_turntable_plan_is_the_covariance_the_estimator_reports() -> None:
     is known to about 1.1 %)."""
     n = 20
     plan = CalibrationPlan("turntable", dwell_s=n / RATE, reference_accuracy_rad=0.0)
-    from inclino.experiment.protocol import paper_pitch, paper_roll
+    from inclino.protocol import paper_pitch, paper_roll
 
     sweeps = [paper_pitch(samples=1), paper_roll(samples=1)]
     pitch = np.repeat(np.concatenate([p.pitch_rad for p in sweeps]), n)

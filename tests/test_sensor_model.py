@@ -11,10 +11,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from inclino.design.propagation import propagate
-from inclino.noise.allan import BIAS_INSTABILITY_FACTOR
 from inclino.sensor import AdcChain, Quantizer, SensorModel
 from inclino.sensor.error_source import AccelErrorSource, GaussianAccelError
 from inclino.tilt import gravity_body, tilt, wrap_angle
+from inclino.units import BIAS_INSTABILITY_FACTOR
 
 PITCH = np.deg2rad(np.array([-60.0, -30.0, 0.0, 20.0, 45.0, 60.0]))
 ROLL = np.deg2rad(np.array([0.0, 37.0, 135.0, -100.0, 250.0, 315.0]))

@@ -57,11 +57,10 @@ from .calibration.uncertainty import CalibratedAccelError
 from .errors import InputError
 from .flags import TiltFlag
 from .io.recording import Recording, SkipReport, iter_recording, sample_rate_hz
-from .noise.allan import BIAS_INSTABILITY_FACTOR
 from .noise.averaging import AllanModel
 from .sensor.model import SensorModel
 from .tilt import PitchFormula, pitch_derivatives, roll_derivatives, tilt, wrap_angle
-from .units import G_N_MPS2
+from .units import BIAS_INSTABILITY_FACTOR, G_N_MPS2
 
 __all__ = [
     "TILT_COLUMNS",

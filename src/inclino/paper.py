@@ -21,8 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .design.propagation import TiltErrorStats, propagate
-from .experiment.protocol import PAPER_ROLL_SWEEP_PITCHES_DEG
 from .io.atomic import atomic_output, atomic_path, check_output
+from .protocol import PAPER_ROLL_SWEEP_PITCHES_DEG
 from .random import RngLike, spawn
 from .sensor.error_source import AccelErrorSource, GaussianAccelError
 

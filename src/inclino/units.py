@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "BIAS_INSTABILITY_FACTOR",
     "G_N_MPS2",
     "UG_PER_G",
     "MG_PER_G",
@@ -21,6 +22,11 @@ __all__ = [
     "g_to_mps2",
     "mps2_to_g",
 ]
+
+#: sqrt(2 ln 2 / pi) = 0.664: the Allan-deviation floor of flicker bias instability B is
+#: 0.664 B (IEEE Std 952-1997, C.4). A unit convention between a datasheet's Allan floor and
+#: the sensor model's B, written here once so that sensor and noise share it.
+BIAS_INSTABILITY_FACTOR: float = math.sqrt(2.0 * math.log(2.0) / math.pi)
 
 #: Standard gravity g_n (m/s^2), CGPM 1901 / ISO 80000-3.
 G_N_MPS2: float = 9.80665

@@ -17,12 +17,11 @@ import numpy as np
 from ..errors import InputError
 from ..io.atomic import check_output_folder
 from ..io.jsonio import json_safe
-from ..noise.allan import BIAS_INSTABILITY_FACTOR
 from ..noise.characterize import Characterization
 from ..noise.recording import NoiseStudy, StaticReadings, characterize_readings
 from ..noise.recording import read_static_segments as read_static_readings
 from ..noise.segments import MIN_STATIC_S
-from ..units import UG_PER_G, rad_to_deg
+from ..units import BIAS_INSTABILITY_FACTOR, UG_PER_G, rad_to_deg
 from ._options import emit_json, force_option, format_table, json_option
 from ._recording_options import parse_columns
 

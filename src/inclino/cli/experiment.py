@@ -13,10 +13,10 @@ import numpy as np
 from ..experiment.analysis import DEFAULT_CONFIDENCE, ExperimentAnalysis, analyze_recording
 from ..experiment.figures import write_experiment_figures
 from ..experiment.fit import OBSERVABLES, PARAMETER_UNITS, PARAMETERS, FitResult, fit_experiment
-from ..experiment.protocol import DEFAULT_SAMPLE_RATE_HZ, get_protocol
 from ..experiment.turntable import Turntable, simulate_recording
 from ..io.atomic import atomic_folder, check_output, check_output_folder, write_text_atomic
 from ..io.recording import UNITS
+from ..protocol import DEFAULT_SAMPLE_RATE_HZ, get_protocol
 from ..sensor.error_source import AccelErrorSource, GaussianAccelError
 from ._options import FloatTriple, emit_json, force_option, format_table, json_option, relocated
 

@@ -8,5 +8,6 @@
 - ``candidates.py``: the inputs of a selection: the parts named, the calibration assumed.
 
 May import the foundation, ``inclino.tilt``, ``inclino.sensor``, ``inclino.calibration``
-and ``inclino.experiment.protocol``; never ``report``, ``fleet`` or ``cli``.
+and ``inclino.protocol`` (the turntable's positions); never ``experiment``, ``report``,
+``fleet`` or ``cli``.
 """

@@ -266,7 +266,7 @@ class CalibrationPlan:
                 out[row, axis] = sign
             return out
         if self.method == "turntable":
-            from ..experiment.protocol import paper_pitch, paper_roll
+            from ..protocol import paper_pitch, paper_roll
 
             sweeps = [paper_pitch(samples=1), paper_roll(samples=1)]
             pitch = np.concatenate([p.pitch_rad for p in sweeps])

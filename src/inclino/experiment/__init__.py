@@ -1,6 +1,7 @@
 """The turntable experiment (paper Section 4, Figs 7-9), as a workflow.
 
-- :mod:`.protocol`: the paper's pitch and roll sweeps, user protocols, dwell;
+- :mod:`inclino.protocol` (re-exported here): the paper's pitch and roll sweeps, user
+  protocols, dwell;
 - :mod:`.turntable`: the virtual turntable that writes recordings through a sensor model;
 - :mod:`.analysis`: per-position error statistics with confidence intervals, beside the
   model's prediction, with tests of consistency;
@@ -11,6 +12,7 @@
 
 from __future__ import annotations
 
+from ..protocol import Protocol, get_protocol, load_protocol, paper_pitch, paper_roll
 from .analysis import (
     ExperimentAnalysis,
     ModelComparison,
@@ -19,7 +21,6 @@ from .analysis import (
     compare_with_model,
     position_stats,
 )
-from .protocol import Protocol, get_protocol, load_protocol, paper_pitch, paper_roll
 from .turntable import SimulatedRun, Turntable, simulate_recording
 
 __all__ = [

@@ -22,10 +22,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..io.recording import EXPERIMENT_COLUMNS, RecordingWriter
+from ..protocol import Protocol
 from ..random import RngLike, spawn
 from ..sensor.error_source import AccelErrorSource
 from ..tilt import PitchFormula, RollFormula, gravity_body
-from .protocol import Protocol
 
 __all__ = ["RECORDING_COLUMNS", "SimulatedRun", "Turntable", "simulate_recording"]
 

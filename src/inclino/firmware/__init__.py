@@ -9,6 +9,8 @@
 - ``binding.py``: the shared library through ctypes (:class:`~inclino.firmware.binding.FirmwareCore`).
 - ``chain.py``: the chain of the paper's Fig. 1 simulated with the real C core.
 - ``live.py``: the instrument, live, from a byte stream.
+- ``session.py``: a live session (byte source, decode, record, show), what ``inclino live``
+  runs, as an API.
 
 May import the foundation, ``inclino.io``, ``inclino.tilt``, ``inclino.sensor``,
 ``inclino.calibration`` and ``inclino.design``; never ``report``, ``fleet`` or ``cli``.

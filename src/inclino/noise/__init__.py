@@ -10,6 +10,8 @@
 - ``model.py``: the sensor model the fitted terms give.
 - ``averaging.py``: tilt error against averaging time, and the time that meets a target.
 - ``figure.py``: the characterisation figure.
+- ``recording.py``: a recording file to its characterisation, what ``inclino characterize``
+  does, as an API.
 
 May import the foundation, ``inclino.io``, ``inclino.tilt``, ``inclino.sensor`` and
 ``inclino.calibration``; never ``design``, ``report``, ``fleet`` or ``cli``.

@@ -48,7 +48,6 @@ from ..io.jsonio import whole_count
 from ..random import RngLike, as_generator
 
 __all__ = [
-    "BIAS_INSTABILITY_FACTOR",
     "ONE_SIGMA",
     "NOISE_ALPHAS",
     "AllanDeviation",
@@ -59,9 +58,6 @@ __all__ = [
     "simulate_noise",
 ]
 
-#: sqrt(2 ln 2 / pi) = 0.664: the Allan-deviation floor of flicker bias instability B is
-#: 0.664 B (IEEE Std 952-1997, C.4). Defined here once; every other module imports it.
-BIAS_INSTABILITY_FACTOR: float = math.sqrt(2.0 * math.log(2.0) / math.pi)
 
 #: Probability inside +-1 standard deviation of a normal law, erf(1/sqrt 2) (Stable32's default).
 ONE_SIGMA: float = math.erf(1.0 / math.sqrt(2.0))

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..tilt import PitchFormula, RollFormula, gravity_body, pitch_derivatives, roll_derivatives
-from .allan import BIAS_INSTABILITY_FACTOR
+from ..units import BIAS_INSTABILITY_FACTOR
 
 if TYPE_CHECKING:
     from .characterize import Characterization

@@ -51,7 +51,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
-from .allan import BIAS_INSTABILITY_FACTOR, AllanDeviation, chi2_interval
+from ..units import BIAS_INSTABILITY_FACTOR
+from .allan import AllanDeviation, chi2_interval
 
 __all__ = [
     "AXES",

@@ -9,8 +9,8 @@
 - :func:`sensor_from_part` (``from_part.py``): a catalog part's figures as a model.
 - :func:`load_sensor` / :func:`save_sensor` (``io.py``): a part name or a TOML model file.
 
-May import the foundation, ``inclino.io`` and ``inclino.noise.allan`` (the Allan floor factor
-``BIAS_INSTABILITY_FACTOR``; that module imports nothing of the models); never ``tilt``,
+May import the foundation only (``inclino.units`` holds the Allan floor factor
+``BIAS_INSTABILITY_FACTOR`` it shares with ``noise``); never ``tilt``, ``noise``,
 ``calibration``, ``design``, ``report``, ``fleet`` or ``cli``.
 """
 

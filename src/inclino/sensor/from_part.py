@@ -45,8 +45,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..noise.allan import BIAS_INSTABILITY_FACTOR
-from ..units import G_N_MPS2
+from ..units import BIAS_INSTABILITY_FACTOR, G_N_MPS2
 from .catalog import Figure, PartSpec
 from .model import AdcChain, SensorModel
 

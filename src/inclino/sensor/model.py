@@ -43,8 +43,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..noise.allan import BIAS_INSTABILITY_FACTOR
 from ..random import RngLike, as_generator
+from ..units import BIAS_INSTABILITY_FACTOR
 from .quantization import Quantizer
 
 __all__ = [

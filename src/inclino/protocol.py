@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InputError
-from ..io.text import read_utf8_text
+from .errors import InputError
+from .io.text import read_utf8_text
 
 __all__ = [
     "DEFAULT_SAMPLE_RATE_HZ",
