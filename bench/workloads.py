@@ -4,7 +4,6 @@ baselines measured beside it (see run.py's docstring for what each baseline is).
 from __future__ import annotations
 
 import shutil
-import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -16,8 +15,9 @@ import numpy as np
 import inclino
 from inclino import GaussianAccelError, propagate, tilt
 from inclino._parallel import available_cores, for_each_span
+from inclino.design.propagation.monte_carlo import monte_carlo_reference
+from inclino.design.propagation.reference import exact_reference, linear_reference
 
-prop = sys.modules["inclino.design.propagation"]
 PAPER = GaussianAccelError.paper()
 Record = dict[str, Any]
 
@@ -211,7 +211,7 @@ def run_error_map(ctx: Context) -> Iterator[Record]:
             },
             3,
         )
-        ref_fn = prop._exact_reference if method == "exact" else prop._linear_reference
+        ref_fn = exact_reference if method == "exact" else linear_reference
         T, G = np.broadcast_arrays(th[sub, None], ga[None, :])
         t0 = time.perf_counter()
         ref = ref_fn(T, G, PAPER, 1.0, "atan2", "atan2")
@@ -251,7 +251,7 @@ def child_mc(kind: str, rows: int, cols: int, samples: int) -> dict[str, Any]:
     if kind == "inclino":
         propagate(T, G, PAPER, method="monte-carlo", samples=samples, rng=1)
     elif kind == "numpy":
-        prop._monte_carlo_reference(T, G, PAPER, 1.0, "atan2", "atan2", samples, 1, None)
+        monte_carlo_reference(T, G, PAPER, 1.0, "atan2", "atan2", samples, 1, None)
     elif kind == "ahrs":
         _ahrs_monte_carlo(T.ravel(), G.ravel(), samples)
     elif kind == "generator":  # 3 float32 normals a sample, on every core, in chunks

@@ -9,15 +9,13 @@ reference counts them.
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 import pytest
 from scipy import stats as sps
 
 from inclino import GaussianAccelError, propagate
+from inclino.design.propagation.monte_carlo import MC_CHUNK_SAMPLES, monte_carlo_reference
 
-prop = sys.modules["inclino.design.propagation"]
 DEG = np.deg2rad
 PAPER = GaussianAccelError.paper()
 CORRELATED = GaussianAccelError(
@@ -36,7 +34,7 @@ def _reference(
     roll_formula: str = "atan2",
 ) -> object:
     th, ga = np.broadcast_arrays(np.asarray(th, float), np.asarray(ga, float))
-    return prop._monte_carlo_reference(th, ga, err, 1.0, pitch_formula, roll_formula, n, seed, 2)
+    return monte_carlo_reference(th, ga, err, 1.0, pitch_formula, roll_formula, n, seed, 2)
 
 
 class _Uniform:
@@ -150,7 +148,7 @@ def test_degenerate_readings_are_counted_like_the_reference(v: list[float], rf: 
 
 def test_many_tasks_are_reproducible_and_independent_of_workers() -> None:
     """More tasks than the window of tasks in flight, for one point and for a grid."""
-    chunk = prop.MC_CHUNK_SAMPLES
+    chunk = MC_CHUNK_SAMPLES
     for pitch, samples in ((0.4, 9 * chunk + 17), (DEG(np.linspace(-60, 60, 99)), 2000)):
         a = propagate(pitch, 0.5, PAPER, method="monte-carlo", samples=samples, rng=4, workers=1)
         b = propagate(pitch, 0.5, PAPER, method="monte-carlo", samples=samples, rng=4, workers=2)

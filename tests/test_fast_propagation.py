@@ -8,21 +8,19 @@ covariance, the largest pitch std x roll std). NaN exactly where the reference h
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 import pytest
 
 from inclino import GaussianAccelError, propagate
+from inclino.design.propagation.reference import exact_reference, linear_reference
 
-prop = sys.modules["inclino.design.propagation"]
 NAMES = ("pitch_mean_rad", "pitch_std_rad", "roll_mean_rad", "roll_std_rad", "pitch_roll_cov_rad2")
 DEG = np.deg2rad
 
 
 def _reference(method: str, th: np.ndarray, ga: np.ndarray, err: object, **kw: str) -> object:
     th, ga = np.broadcast_arrays(np.asarray(th, float), np.asarray(ga, float))
-    fn = prop._exact_reference if method == "exact" else prop._linear_reference
+    fn = exact_reference if method == "exact" else linear_reference
     return fn(th, ga, err, 1.0, kw.get("pitch_formula", "atan2"), kw.get("roll_formula", "atan2"))
 
 

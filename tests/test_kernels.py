@@ -27,12 +27,12 @@ import numpy as np
 import pytest
 
 from inclino import GaussianAccelError, TiltFlag, _kernels, propagate, tilt
+from inclino.design.propagation.monte_carlo import monte_carlo_reference
 
 mpmath = pytest.importorskip("mpmath")
 ext = pytest.importorskip("inclino._kernels_ext")
 
 tilt_module = sys.modules["inclino.tilt"]
-prop = sys.modules["inclino.design.propagation"]
 ISAS = ext.available_isas()
 LIMIT = tilt_module.NEAR_SINGULAR_PITCH_RAD
 
@@ -238,7 +238,7 @@ def test_tilt_bits_do_not_depend_on_the_other_vectors_of_a_run(isa: str) -> None
             with np.errstate(all="ignore"):
                 mixed = tilt(b, **kw)
             assert not np.any(clean.flags) and np.all(mixed.flags[special])
-            for name in ("pitch", "roll"):
+            for name in ("pitch_rad", "roll_rad"):
                 np.testing.assert_array_equal(
                     getattr(mixed, name)[~special].view(f"u{a.itemsize}"),
                     getattr(clean, name)[~special].view(f"u{a.itemsize}"),
@@ -334,7 +334,7 @@ def test_monte_carlo_within_standard_errors_of_the_numpy_reference(
         t, g, error, method="monte-carlo", samples=n, rng=11,
         pitch_formula=pitch_formula, roll_formula=roll_formula,
     )  # fmt: skip
-    ref = prop._monte_carlo_reference(t, g, error, 1.0, pitch_formula, roll_formula, n, 12, None)
+    ref = monte_carlo_reference(t, g, error, 1.0, pitch_formula, roll_formula, n, 12, None)
     assert np.all(fast.n_samples == n)
     z = []
     for k in ("pitch_mean_rad", "roll_mean_rad", "pitch_std_rad", "roll_std_rad"):

@@ -1,7 +1,9 @@
 """Design of an inclinometer: sensor error to tilt error, the budget, the choice of part.
 
-- ``propagation.py``: accelerometer error into pitch and roll error, four methods (the
-  paper's first order, linear, unscented, Monte Carlo) behind :func:`propagate`.
+- ``propagation/``: accelerometer error into pitch and roll error, four methods behind
+  :func:`~inclino.design.propagation.propagate`: ``reference.py`` (the paper's Eqs 7-10,
+  first and second order, per attitude), ``analytic.py`` and ``gaussian.py`` (the linear and
+  exact methods over a grid, blocked), ``monte_carlo.py``, ``stats.py`` (the result).
 - ``budget.py``: each term of a sensor model over an attitude envelope and temperatures.
 - ``selection.py``: which catalog parts meet a tilt accuracy, and its inverse.
 - ``rows.py``: tilt error statistics as rows in degrees, each naming its sign.
