@@ -222,6 +222,24 @@ def load_protocol(
     p = Path(path)
     if not p.is_file():
         raise InputError(f"{p}: no such protocol file (or use paper-pitch, paper-roll)")
+    meta, header, rows = _read_protocol_csv(p)
+    rate, default_dwell, per_row = _rate_and_dwell(
+        p.name, meta, header, samples, seconds, sample_rate_hz
+    )
+    pitch, roll, dwell = _positions(p.name, header, rows, default_dwell, per_row)
+    total = sum(dwell)
+    if total > MAX_TOTAL_SAMPLES:
+        raise InputError(
+            f"{p.name}: the protocol asks for {total:.3g} samples (about "
+            f"{total * 60 / 1e9:.3g} GB of CSV); more than {MAX_TOTAL_SAMPLES:.0e} is a typo in "
+            "dwell_samples or dwell_s, or split the run"
+        )
+    return protocol_from_degrees(p.stem, pitch, roll, dwell, rate)
+
+
+def _read_protocol_csv(p: Path) -> tuple[dict[str, str], list[str], list[tuple[int, list[str]]]]:
+    """The ``# key: value`` metadata, the header's column names and the numbered rows of
+    fields; a file without a header, the two angle columns or a position is refused."""
     meta: dict[str, str] = {}
     header: list[str] | None = None
     rows: list[tuple[int, list[str]]] = []
@@ -250,27 +268,43 @@ def load_protocol(
             raise InputError(f"{p.name}: missing column {col}; the file has: {', '.join(header)}")
     if not rows:
         raise InputError(f"{p.name}: no positions")
+    return meta, header, rows
 
-    def number(value: str, line_no: int, col: str) -> float:
-        try:
-            x = float(value)
-        except ValueError:
-            raise InputError(
-                f"{p.name}: line {line_no}, column {col}: {value!r} is not a number"
-            ) from None
-        if not math.isfinite(x):
-            raise InputError(f"{p.name}: line {line_no}, column {col}: {value!r} is not finite")
-        return x
 
-    def meta_number(key: str) -> float | None:
-        if key not in meta:
-            return None
-        try:
-            return float(meta[key])
-        except ValueError:
-            raise InputError(f"{p.name}: metadata {key}: {meta[key]!r} is not a number") from None
+def _number(name: str, value: str, line_no: int, col: str) -> float:
+    """One finite number of a row, else an InputError naming its line and column."""
+    try:
+        x = float(value)
+    except ValueError:
+        raise InputError(
+            f"{name}: line {line_no}, column {col}: {value!r} is not a number"
+        ) from None
+    if not math.isfinite(x):
+        raise InputError(f"{name}: line {line_no}, column {col}: {value!r} is not finite")
+    return x
 
-    meta_rate = meta_number("sample_rate_hz")
+
+def _meta_number(name: str, meta: dict[str, str], key: str) -> float | None:
+    """A number of the metadata, None when the key is absent."""
+    if key not in meta:
+        return None
+    try:
+        return float(meta[key])
+    except ValueError:
+        raise InputError(f"{name}: metadata {key}: {meta[key]!r} is not a number") from None
+
+
+def _rate_and_dwell(
+    name: str,
+    meta: dict[str, str],
+    header: list[str],
+    samples: int | None,
+    seconds: float | None,
+    sample_rate_hz: float | None,
+) -> tuple[float, int, bool]:
+    """The sampling rate (Hz; the caller's, else the file's, else the default), the default
+    dwell (samples) and whether rows may give their own dwell (not when the caller set one)."""
+    meta_rate = _meta_number(name, meta, "sample_rate_hz")
     rate = (
         sample_rate_hz
         if sample_rate_hz is not None
@@ -279,16 +313,24 @@ def load_protocol(
         else DEFAULT_SAMPLE_RATE_HZ
     )
     if not (math.isfinite(rate) and 0 < rate <= 1e6):
-        raise InputError(f"{p.name}: sample_rate_hz must be a number in (0, 1e6] Hz, got {rate:g}")
+        raise InputError(f"{name}: sample_rate_hz must be a number in (0, 1e6] Hz, got {rate:g}")
     if samples is not None or seconds is not None:
-        default = _named_dwell(p.name, samples, seconds, rate)
-        per_row = False
-    else:
-        ms, mt = meta_number("dwell_samples"), meta_number("dwell_s")
-        if ms is not None and not (math.isfinite(ms) and ms == int(ms)):
-            raise InputError(f"{p.name}: metadata dwell_samples: {ms:g} is not a whole number")
-        default = _named_dwell(p.name, None if ms is None else int(ms), mt, rate)
-        per_row = "dwell_samples" in header
+        return rate, _named_dwell(name, samples, seconds, rate), False
+    ms, mt = _meta_number(name, meta, "dwell_samples"), _meta_number(name, meta, "dwell_s")
+    if ms is not None and not (math.isfinite(ms) and ms == int(ms)):
+        raise InputError(f"{name}: metadata dwell_samples: {ms:g} is not a whole number")
+    default = _named_dwell(name, None if ms is None else int(ms), mt, rate)
+    return rate, default, "dwell_samples" in header
+
+
+def _positions(
+    name: str,
+    header: list[str],
+    rows: list[tuple[int, list[str]]],
+    default_dwell: int,
+    per_row: bool,
+) -> tuple[list[float], list[float], list[int]]:
+    """Pitch and roll (deg) and dwell (samples) of each row, each field checked."""
     ip, ir = header.index("pitch_deg"), header.index("roll_deg")
     idw = header.index("dwell_samples") if per_row else -1
     pitch, roll, dwell = [], [], []
@@ -297,33 +339,26 @@ def load_protocol(
             fields = fields + [""] * (len(header) - len(fields))  # optional trailing fields
         if len(fields) != len(header):
             raise InputError(
-                f"{p.name}: line {line_no} has {len(fields)} fields, the header {len(header)}"
+                f"{name}: line {line_no} has {len(fields)} fields, the header {len(header)}"
             )
-        th = number(fields[ip], line_no, "pitch_deg")
+        th = _number(name, fields[ip], line_no, "pitch_deg")
         if abs(th) > 90:
             raise InputError(
-                f"{p.name}: line {line_no}, column pitch_deg: {th:g} is outside [-90, 90]"
+                f"{name}: line {line_no}, column pitch_deg: {th:g} is outside [-90, 90]"
             )
         pitch.append(th)
-        roll.append(number(fields[ir], line_no, "roll_deg"))
+        roll.append(_number(name, fields[ir], line_no, "roll_deg"))
         if idw >= 0 and fields[idw]:
-            d = number(fields[idw], line_no, "dwell_samples")
+            d = _number(name, fields[idw], line_no, "dwell_samples")
             if d < 1 or d != int(d):
                 raise InputError(
-                    f"{p.name}: line {line_no}, column dwell_samples: {d:g} is "
+                    f"{name}: line {line_no}, column dwell_samples: {d:g} is "
                     "not a whole number >= 1"
                 )
             dwell.append(int(d))
         else:
-            dwell.append(default)
-    total = sum(dwell)
-    if total > MAX_TOTAL_SAMPLES:
-        raise InputError(
-            f"{p.name}: the protocol asks for {total:.3g} samples (about "
-            f"{total * 60 / 1e9:.3g} GB of CSV); more than {MAX_TOTAL_SAMPLES:.0e} is a typo in "
-            "dwell_samples or dwell_s, or split the run"
-        )
-    return protocol_from_degrees(p.stem, pitch, roll, dwell, rate)
+            dwell.append(default_dwell)
+    return pitch, roll, dwell
 
 
 def _named_dwell(name: str, samples: int | None, seconds: float | None, rate: float) -> int:

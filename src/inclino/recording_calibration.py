@@ -228,7 +228,7 @@ class _RefCheck:
 
 
 def _turntable_streamed(
-    file: str, read_options: Mapping[str, Any], gravity: float | None, say: Say
+    file: str, read_options: Mapping[str, Any], gravity_out: float | None, say: Say
 ) -> CalibrationResult:
     """The turntable calibration from the recording's sums, chunk by chunk (memory does
     not grow with the file: :class:`~inclino.calibration.TurntableSums`)."""
@@ -241,8 +241,8 @@ def _turntable_streamed(
                 raise InputError(
                     f"{file}: the turntable method needs columns ref_pitch_deg and ref_roll_deg"
                 )
-            _check_gravity(gravity, chunk.unit)
-            sums = TurntableSums(unit=chunk.unit, gravity_out=gravity)
+            _check_gravity(gravity_out, chunk.unit)
+            sums = TurntableSums(unit=chunk.unit, gravity_out=gravity_out)
         chunk = refs.keep(chunk)
         assert chunk.ref_pitch_deg is not None and chunk.ref_roll_deg is not None
         sums.add(chunk.accel, np.radians(chunk.ref_pitch_deg), np.radians(chunk.ref_roll_deg))
@@ -252,15 +252,15 @@ def _turntable_streamed(
     return sums.result()
 
 
-def _check_gravity(gravity: float | None, unit: str) -> None:
-    if gravity is not None:
+def _check_gravity(gravity_out: float | None, unit: str) -> None:
+    if gravity_out is not None:
         # Local gravity lies within 0.3 % of g_n on Earth: half to twice g_n in the output
         # unit is generous, and catches 9.81 given for a calibration in g (or 1 in m/s^2).
         g_n = default_gravity(default_unit_out(unit))
-        if not 0.5 * g_n <= gravity <= 2.0 * g_n:
+        if not 0.5 * g_n <= gravity_out <= 2.0 * g_n:
             raise InputError(
                 f"--gravity is local gravity in the output unit (about {g_n:g} "
-                f"{default_unit_out(unit)}), got {gravity!r}"
+                f"{default_unit_out(unit)}), got {gravity_out!r}"
             )
 
 
@@ -369,12 +369,26 @@ def _norm_rows(
     return rows
 
 
+@dataclass(frozen=True)
+class _StaticDetection:
+    """How the static intervals of a recording are found (six- and multi-position): the
+    still start (s), the variance window (s), the threshold factor (or, with ``auto``, the
+    one a search keeps), the shortest interval (s) and the rate (Hz; None: the file's)."""
+
+    init_static_s: float
+    window_s: float
+    threshold_factor: float
+    auto: bool
+    min_static_s: float
+    rate_hz: float | None
+
+
 def _calibrate(
     file: str,
     rec: Recording,
     method: str,
     *,
-    gravity: float | None,
+    gravity_out: float | None,
     sections_path: str | None,
     init_static_s: float,
     threshold_factor: float,
@@ -387,89 +401,127 @@ def _calibrate(
     temperature_degree: int,
     say: Say,
 ) -> tuple[CalibrationResult, dict[str, tuple[int, int]]]:
-    sections: dict[str, tuple[int, int]] = {}
-    _check_gravity(gravity, rec.unit)
+    """The method's calibration of a recording held whole, and the static sections used."""
+    _check_gravity(gravity_out, rec.unit)
     if method == "turntable":
-        if rec.ref_pitch_deg is None or rec.ref_roll_deg is None:
-            raise InputError(
-                f"{file}: the turntable method needs columns ref_pitch_deg and ref_roll_deg"
-            )
-        rec = _drop_ref_mismatch(rec, file, say)
-        assert rec.ref_pitch_deg is not None and rec.ref_roll_deg is not None
-        from .calibration import calibrate_turntable
+        return _turntable_whole(file, rec, gravity_out, temperature_degree, say), {}
+    detection = _StaticDetection(
+        init_static_s, window_s, threshold_factor, auto, min_static_s, rate_hz
+    )
+    if method == "six-position":
+        return _six_position(file, rec, sections_path, detection, gravity_out)
+    return _multi_position(file, rec, detection, gravity_out, parameters, loss, say)
 
-        cal = calibrate_turntable(  # with a temperature model: held whole (max_rows_in_memory)
-            rec.accel,
-            np.radians(rec.ref_pitch_deg),
-            np.radians(rec.ref_roll_deg),
-            unit=rec.unit,
-            gravity_out=gravity,
-            temperature_c=rec.temperature_c,
-            temperature_degree=temperature_degree,
+
+def _turntable_whole(
+    file: str, rec: Recording, gravity_out: float | None, temperature_degree: int, say: Say
+) -> CalibrationResult:
+    """The turntable calibration of a recording held whole (with a temperature model)."""
+    if rec.ref_pitch_deg is None or rec.ref_roll_deg is None:
+        raise InputError(
+            f"{file}: the turntable method needs columns ref_pitch_deg and ref_roll_deg"
         )
-    elif method == "six-position":
-        if sections_path:
-            sections = read_sections(sections_path)
-            for name, (_start, end) in sections.items():
-                if end > rec.n:
-                    raise InputError(
-                        f"sections {sections_path}: {name} ends at sample {end} but {file} "
-                        f"has {rec.n} usable samples (end is exclusive): fix the sections"
-                    )
-        else:
-            sections = detect_six_positions(
-                rec.accel,
-                rate_hz=sample_rate_hz(rec, rate_hz),
-                init_static_s=init_static_s,
-                window_s=window_s,
-                threshold_factor=threshold_factor,
-                min_duration_s=min_static_s,
-            )
-        cal = calibrate_six_position(rec.accel, sections, unit=rec.unit, gravity_out=gravity)
+    rec = _drop_ref_mismatch(rec, file, say)
+    assert rec.ref_pitch_deg is not None and rec.ref_roll_deg is not None
+    from .calibration import calibrate_turntable
+
+    return calibrate_turntable(  # with a temperature model: held whole (max_rows_in_memory)
+        rec.accel,
+        np.radians(rec.ref_pitch_deg),
+        np.radians(rec.ref_roll_deg),
+        unit=rec.unit,
+        gravity_out=gravity_out,
+        temperature_c=rec.temperature_c,
+        temperature_degree=temperature_degree,
+    )
+
+
+def _six_position(
+    file: str,
+    rec: Recording,
+    sections_path: str | None,
+    detection: _StaticDetection,
+    gravity_out: float | None,
+) -> tuple[CalibrationResult, dict[str, tuple[int, int]]]:
+    """The six-position calibration on the named sections of a file, else on the six
+    positions found in the recording."""
+    if sections_path:
+        sections = read_sections(sections_path)
+        for name, (_start, end) in sections.items():
+            if end > rec.n:
+                raise InputError(
+                    f"sections {sections_path}: {name} ends at sample {end} but {file} "
+                    f"has {rec.n} usable samples (end is exclusive): fix the sections"
+                )
     else:
-        rate = sample_rate_hz(rec, rate_hz)
-        if auto and parameters == "9":
-            cal, st, threshold_factor = calibrate_multi_position_search(
-                rec.accel,
-                rate_hz=rate,
-                init_static_s=init_static_s,
-                unit=rec.unit,
-                window_s=window_s,
-                min_duration_s=min_static_s,
-                gravity_out=gravity,
-                loss=loss,
-            )
-            say(f"threshold factor {threshold_factor:g} gave the smallest residual")
-        st = detect_static(
+        sections = detect_six_positions(
+            rec.accel,
+            rate_hz=sample_rate_hz(rec, detection.rate_hz),
+            init_static_s=detection.init_static_s,
+            window_s=detection.window_s,
+            threshold_factor=detection.threshold_factor,
+            min_duration_s=detection.min_static_s,
+        )
+    cal = calibrate_six_position(rec.accel, sections, unit=rec.unit, gravity_out=gravity_out)
+    return cal, sections
+
+
+def _multi_position(
+    file: str,
+    rec: Recording,
+    detection: _StaticDetection,
+    gravity_out: float | None,
+    parameters: str,
+    loss: str,
+    say: Say,
+) -> tuple[CalibrationResult, dict[str, tuple[int, int]]]:
+    """The multi-position calibration on the static intervals found (at the threshold a
+    search keeps, with ``auto`` and 9 parameters); 12 parameters need the reference columns."""
+    rate = sample_rate_hz(rec, detection.rate_hz)
+    threshold_factor = detection.threshold_factor
+    searched = detection.auto and parameters == "9"
+    if searched:
+        cal, st, threshold_factor = calibrate_multi_position_search(
             rec.accel,
             rate_hz=rate,
-            init_static_s=init_static_s,
-            window_s=window_s,
-            threshold_factor=threshold_factor,
-            min_duration_s=min_static_s,
+            init_static_s=detection.init_static_s,
+            unit=rec.unit,
+            window_s=detection.window_s,
+            min_duration_s=detection.min_static_s,
+            gravity_out=gravity_out,
+            loss=loss,
         )
-        reference = None
-        if parameters == "12":
-            if rec.ref_pitch_deg is None or rec.ref_roll_deg is None:
-                raise InputError(
-                    f"{file}: --parameters 12 needs columns ref_pitch_deg and ref_roll_deg "
-                    "(|M (a - b)| = g cannot see a rotation of M); use --parameters 9"
-                )
-            mid = (st.starts + st.ends) // 2
-            g_out = default_gravity(default_unit_out(rec.unit)) if gravity is None else gravity
-            reference = reference_accel(
-                np.radians(rec.ref_pitch_deg[mid]), np.radians(rec.ref_roll_deg[mid]), g_out
+        say(f"threshold factor {threshold_factor:g} gave the smallest residual")
+    st = detect_static(
+        rec.accel,
+        rate_hz=rate,
+        init_static_s=detection.init_static_s,
+        window_s=detection.window_s,
+        threshold_factor=threshold_factor,
+        min_duration_s=detection.min_static_s,
+    )
+    reference = None
+    if parameters == "12":
+        if rec.ref_pitch_deg is None or rec.ref_roll_deg is None:
+            raise InputError(
+                f"{file}: --parameters 12 needs columns ref_pitch_deg and ref_roll_deg "
+                "(|M (a - b)| = g cannot see a rotation of M); use --parameters 9"
             )
-        if not (auto and parameters == "9"):
-            cal = calibrate_multi_position(
-                st,
-                unit=rec.unit,
-                gravity_out=gravity,
-                parameters=int(parameters),
-                reference=reference,
-                loss=loss,
-            )
-        sections = {f"#{k}": (int(s), int(e)) for k, (s, e) in enumerate(zip(st.starts, st.ends))}
+        mid = (st.starts + st.ends) // 2
+        g_out = default_gravity(default_unit_out(rec.unit)) if gravity_out is None else gravity_out
+        reference = reference_accel(
+            np.radians(rec.ref_pitch_deg[mid]), np.radians(rec.ref_roll_deg[mid]), g_out
+        )
+    if not searched:
+        cal = calibrate_multi_position(
+            st,
+            unit=rec.unit,
+            gravity_out=gravity_out,
+            parameters=int(parameters),
+            reference=reference,
+            loss=loss,
+        )
+    sections = {f"#{k}": (int(s), int(e)) for k, (s, e) in enumerate(zip(st.starts, st.ends))}
     return cal, sections
 
 
@@ -578,7 +630,7 @@ def calibrate_recording(
             path,
             rec,
             method,
-            gravity=gravity_out,
+            gravity_out=gravity_out,
             sections_path=sections_path,
             init_static_s=init_static_s,
             threshold_factor=threshold_factor,

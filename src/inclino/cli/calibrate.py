@@ -74,6 +74,7 @@ def _print_result(cal: CalibrationResult, sections: list[dict[str, Any]]) -> Non
 @recording_options()
 @click.option(
     "--gravity",
+    "gravity_out",
     type=float,
     default=None,
     help="Local gravity in the output unit (default g_n: 1 g or 9.80665 m/s^2).",
@@ -154,7 +155,7 @@ def command(
     file: str,
     method: str,
     reading: RecordingArgs,
-    gravity: float | None,
+    gravity_out: float | None,
     sections_path: str | None,
     init_static_s: float,
     threshold_text: str,
@@ -184,7 +185,7 @@ def command(
         window_s=window_s,
         min_static_s=min_static_s,
         rate_hz=rate_hz,
-        gravity=gravity,
+        gravity_out=gravity_out,
         temperature_degree=temperature_degree,
     )
     result = calibrate_recording(
@@ -192,7 +193,7 @@ def command(
         method=method,  # type: ignore[arg-type]
         read_options=reading.read_options(),
         rate_hz=rate_hz,
-        gravity_out=gravity,
+        gravity_out=gravity_out,
         sections_path=sections_path,
         init_static_s=init_static_s,
         threshold_factor=threshold_factor,
@@ -220,7 +221,7 @@ def _check_options(
     window_s: float,
     min_static_s: float,
     rate_hz: float | None,
-    gravity: float | None,
+    gravity_out: float | None,
     temperature_degree: int,
 ) -> None:
     """Refuse option values no recording can have (NaN, inf, <= 0, absurd sizes)."""
@@ -237,8 +238,8 @@ def _check_options(
     finite_in("--min-static", min_static_s, 0.0, _MAX_SECONDS, lo_open=False)
     if rate_hz is not None:
         finite_in("--rate", rate_hz, 0.0, _MAX_RATE_HZ, lo_open=True)
-    if gravity is not None and not math.isfinite(gravity):
-        raise InputError(f"--gravity must be a finite number, got {gravity!r}")
+    if gravity_out is not None and not math.isfinite(gravity_out):
+        raise InputError(f"--gravity must be a finite number, got {gravity_out!r}")
     if not 0 <= temperature_degree <= _MAX_TEMPERATURE_DEGREE:
         raise InputError(
             f"--temperature-degree must be 0 to {_MAX_TEMPERATURE_DEGREE}, got {temperature_degree}"
