@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= build/demo
 
-.PHONY: lint typecheck demo test test-python test-firmware-asan test-lowered-dispatch test-package test-browser test-firmware cross-m4 qemu-firmware qemu-run qemu-insns venv bench clean characterize-demo experiment-demo fuzz fuzz-deps
+.PHONY: lint typecheck demo test test-python test-firmware-asan test-lowered-dispatch test-package test-browser test-firmware cross-m4 cross-aarch64 qemu-firmware qemu-run qemu-insns venv bench clean characterize-demo experiment-demo fuzz fuzz-deps
 
 # The C core's build folder; the Python tests load its shared library from here.
 FW_BUILD := build/firmware
@@ -24,10 +24,12 @@ venv: $(BIN)/.installed
 demo: venv
 	$(BIN)/inclino demo --out $(OUT) --force
 
-test: fuzz-deps lint test-firmware test-firmware-asan cross-m4 qemu-firmware test-python \
-  test-lowered-dispatch test-browser typecheck test-package
-# the emulated instrument's tests (tests/test_qemu.py) must run, not skip, under `make test`
+test: fuzz-deps lint test-firmware test-firmware-asan cross-m4 qemu-firmware cross-aarch64 \
+  test-python test-lowered-dispatch test-browser typecheck test-package
+# the emulated instrument's tests (tests/test_qemu.py) and the kernels on emulated AArch64
+# (tests/test_kernels_aarch64.py) must run, not skip, under `make test`
 test: export INCLINO_REQUIRE_QEMU = 1
+test: export INCLINO_REQUIRE_AARCH64 = 1
 
 # Lint and format gate (ruff; the rule set and why in pyproject.toml).
 LINTED := src tests bench fuzz testdata examples firmware/qemu
@@ -115,6 +117,12 @@ test-firmware-asan:
 
 # The C core cross-compiled for a Cortex-M4F (-Os, hard float); prints code and RAM size.
 # Debian's arm-none-eabi toolchain, installed when missing.
+# The compiled kernels' C source for AArch64 (tests/kernels_driver.c, cross-compiled and run
+# under qemu-user by tests/test_kernels_aarch64.py, part of test-python): the toolchain.
+cross-aarch64:
+	command -v aarch64-linux-gnu-gcc >/dev/null && command -v qemu-aarch64 >/dev/null || \
+	  (apt-get update && apt-get install -y gcc-aarch64-linux-gnu qemu-user)
+
 cross-m4:
 	command -v arm-none-eabi-gcc >/dev/null || (apt-get update && apt-get install -y gcc-arm-none-eabi)
 	sh firmware/cross/build-m4.sh build/cross-m4

@@ -30,6 +30,7 @@ setup(
             "inclino._kernels_ext",
             sources=["src/inclino/_ext/kernels.c"],
             depends=[
+                "src/inclino/_ext/kernels_core.h",
                 "src/inclino/_ext/kernels_impl.h",
                 "src/inclino/_ext/philox.h",
                 "firmware/include/inclino.h",

@@ -25,6 +25,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
+from tilt_reference import CASES, LIMIT, edge_vectors, exact_angles, inputs, mp, sphere, ulps
 
 from inclino import GaussianAccelError, TiltFlag, _kernels, propagate, tilt
 from inclino.design.propagation.monte_carlo import monte_carlo_reference
@@ -34,7 +35,6 @@ ext = pytest.importorskip("inclino._kernels_ext")
 
 tilt_module = sys.modules["inclino.tilt"]
 ISAS = ext.available_isas()
-LIMIT = tilt_module.NEAR_SINGULAR_PITCH_RAD
 
 
 @pytest.fixture(params=ISAS)
@@ -47,115 +47,19 @@ def isa(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> Iter
     _kernels.reset()
 
 
-# ----------------------------------------------------------------------------------------
-# inputs: the whole sphere and the flags' edges
-
-
-def _edge_vectors(dtype: type) -> np.ndarray:
-    tiny = float(np.finfo(dtype).tiny)
-    big = float(np.sqrt(np.finfo(dtype).max))
-    one_up = float(np.nextafter(dtype(1), dtype(2)))
-    c = math.cos(LIMIT)
-    rows = [
-        [0, 0, 1], [0, 0, -1], [0, 1, 0], [0, -1, 0], [1, 0, 0], [-1, 0, 0],
-        [0.0, -0.0, -1], [0.0, 0.0, -1], [-0.0, -0.0, 1], [-0.0, 0.5, -0.0],
-        [1, 1e-30, 0], [-1, 0, 1e-30], [1, tiny, tiny], [1e-3, 1e-3, 1e-3],
-        [one_up, 0, 0.1], [-one_up, 0.1, 0], [0.999, 0.01, 0.02],
-        [big, big, 0], [big / 4, 1, 1], [tiny, tiny, tiny], [0, 0, 0], [-0.0, 0, -0.0],
-        [np.nan, 0, 1], [0, np.inf, 1], [-np.inf, 0, 0], [1, 1, np.nan],
-    ]  # fmt: skip
-    # about the near-singular limit: cos(pitch) = c (1 + e), both signs of pitch
-    for e in np.linspace(-3e-7, 3e-7, 61):
-        r = c * (1 + e)
-        s = math.sqrt(1 - r * r)
-        rows += [[s, 0.6 * r, 0.8 * r], [-s, -0.8 * r, 0.6 * r]]
-    return np.asarray(rows, dtype=dtype)
-
-
-def _sphere(n: int, dtype: type, rng: np.random.Generator) -> np.ndarray:
-    v = rng.normal(size=(n, 3))
-    v /= np.linalg.norm(v, axis=1, keepdims=True)
-    v *= np.exp(rng.uniform(np.log(1e-3), np.log(1e3), (n, 1)))
-    v[: n // 4] /= np.linalg.norm(v[: n // 4], axis=1, keepdims=True)  # |a| = 1
-    return v.astype(dtype)
-
-
-def _inputs(dtype: type) -> np.ndarray:
-    return np.concatenate([_edge_vectors(dtype), _sphere(3000, dtype, np.random.default_rng(18))])
-
-
-# ----------------------------------------------------------------------------------------
-# the correctly rounded reference
-
-
-def _mp(x: float) -> object:
-    return mpmath.mpf(float(x))
-
-
-def _atan2(y: float, x: object) -> float:
-    """atan2 of the float y (its sign of zero kept) and the exact x, as float64."""
-    if y == 0:
-        neg = math.copysign(1.0, y) < 0
-        if x > 0:
-            return -0.0 if neg else 0.0
-        if x < 0:
-            return -math.pi if neg else math.pi
-        return math.nan
-    return float(mpmath.atan2(_mp(y), x))
-
-
-def _exact(
-    a: np.ndarray, pitch_formula: str, roll_formula: str, g: float, mu: float, dtype: type
-) -> tuple:
-    """The formulas at the exact inputs, 80 digits, as float64 (NaN where undefined):
-    atan2(-a_x, sqrt(a_y^2 + a_z^2)) or asin(u); atan2(a_y, a_z) or
-    atan2(a_y, sign(a_z) sqrt(a_z^2 + mu a_x^2)). The asin's argument u = -a_x / g is the
-    quotient rounded in ``dtype``, as the kernel and the numpy reference take it: near
-    |u| = 1 asin amplifies that rounding by u / sqrt(1 - u^2) (exact when g = 1)."""
-    pitch = np.full(a.shape[0], np.nan)
-    roll = np.full(a.shape[0], np.nan)
-    with mpmath.workdps(80):
-        for i, (ax, ay, az) in enumerate(a.astype(np.float64)):
-            if not (np.isfinite(ax) and np.isfinite(ay) and np.isfinite(az)):
-                continue
-            if pitch_formula == "atan2":
-                pitch[i] = _atan2(-ax, mpmath.sqrt(_mp(ay) ** 2 + _mp(az) ** 2))
-            else:
-                u = _mp(-dtype(ax) / dtype(g))
-                if abs(u) <= 1:
-                    pitch[i] = float(mpmath.asin(u)) if ax != 0 else -ax
-            if roll_formula == "atan2":
-                roll[i] = _atan2(ay, _mp(az))
-            else:
-                q = mpmath.sqrt(_mp(az) ** 2 + _mp(mu) * _mp(ax) ** 2)
-                roll[i] = _atan2(ay, -q if az < 0 else q)
-    return pitch, roll
-
-
-def _ulps(got: np.ndarray, exact: np.ndarray, dtype: type) -> np.ndarray:
-    want = exact.astype(dtype)
-    return np.abs(got.astype(np.float64) - exact) / np.spacing(np.abs(want)).astype(np.float64)
-
-
-CASES = [
-    ("atan2", "atan2", 1.0),
-    ("asin", "atan2", 1.0),
-    ("asin", "atan2", 0.98),
-    ("atan2", "regularized", 1.0),
-]
 _REF_CACHE: dict[tuple, tuple] = {}
 
 
 @pytest.mark.parametrize("dtype, max_ulp", [(np.float64, 4.0), (np.float32, 2.0)])
 @pytest.mark.parametrize("pitch_formula, roll_formula, g", CASES)
-def test_tilt_is_correctly_rounded_within_the_stated_ulps(
+def test_tilt_is_correctly_rounded_within_the_statedulps(
     isa: str, dtype: type, max_ulp: float, pitch_formula: str, roll_formula: str, g: float
 ) -> None:
-    a = _inputs(dtype)
+    a = inputs(dtype)
     mu = float(dtype(0.01))
     key = (np.dtype(dtype).name, pitch_formula, roll_formula, g)
     if key not in _REF_CACHE:
-        _REF_CACHE[key] = _exact(a, pitch_formula, roll_formula, g, mu, dtype)
+        _REF_CACHE[key] = exact_angles(a, pitch_formula, roll_formula, g, mu, dtype)
     exact_p, exact_r = _REF_CACHE[key]
     kw = dict(pitch_formula=pitch_formula, roll_formula=roll_formula, gravity_g=g, mu=mu)
     with np.errstate(all="ignore"):
@@ -168,7 +72,7 @@ def test_tilt_is_correctly_rounded_within_the_stated_ulps(
     for got, exact in ((res.pitch_rad, exact_p), (res.roll_rad, exact_r)):
         ok = ~np.isnan(got)
         assert not np.any(np.isnan(exact[ok]))
-        u = _ulps(got[ok], exact[ok], dtype)
+        u = ulps(got[ok], exact[ok], dtype)
         assert u.max() <= max_ulp, (u.max(), a[ok][np.argmax(u)])
         # signed zeros as the reference's (atan2(-0, x) = -0, roll +-pi by the sign of a_y)
         np.testing.assert_array_equal(np.signbit(got[ok]), np.signbit(exact[ok].astype(dtype)))
@@ -207,11 +111,11 @@ def test_float32_atan2_within_2_ulp_of_mpmath_on_random_pairs(isa: str) -> None:
     y, x = _float32_pairs(60_000, np.random.default_rng(180))
     got = _roll_atan2(y, x)
     with mpmath.workdps(30):
-        exact = np.array([float(mpmath.atan2(_mp(b), _mp(c))) for b, c in zip(y, x, strict=True)])
-    u = _ulps(got, exact, np.float32)
+        exact = np.array([float(mpmath.atan2(mp(b), mp(c))) for b, c in zip(y, x, strict=True)])
+    u = ulps(got, exact, np.float32)
     assert u.max() <= 2.0, (u.max(), y[np.argmax(u)], x[np.argmax(u)])
     y, x = _float32_pairs(2_000_000, np.random.default_rng(181))
-    u = _ulps(_roll_atan2(y, x), np.arctan2(y.astype(np.float64), x), np.float32)
+    u = ulps(_roll_atan2(y, x), np.arctan2(y.astype(np.float64), x), np.float32)
     assert u.max() <= 2.0, (u.max(), y[np.argmax(u)], x[np.argmax(u)])
 
 
@@ -251,7 +155,7 @@ def test_the_flags_edges_are_covered() -> None:
     for dtype in (np.float64, np.float32):
         with np.errstate(all="ignore"):
             f = tilt_module._tilt_reference(
-                _edge_vectors(dtype), pitch_formula="asin", roll_formula="atan2", gravity_g=1.0,
+                edge_vectors(dtype), pitch_formula="asin", roll_formula="atan2", gravity_g=1.0,
                 mu=0.01, near_singular_pitch_rad=LIMIT,
             ).flags  # fmt: skip
         for flag in (TiltFlag.ZERO_VECTOR, TiltFlag.ASIN_DOMAIN, TiltFlag.ROLL_UNOBSERVABLE):
@@ -262,7 +166,7 @@ def test_the_flags_edges_are_covered() -> None:
 
 def test_tilt_compiled_on_blocks_threads_and_reused_outputs(isa: str) -> None:
     """Many blocks on 1 and 3 threads, into fresh and reused outputs: the same bits."""
-    a = _sphere(200_003, np.float64, np.random.default_rng(3))
+    a = sphere(200_003, np.float64, np.random.default_rng(3))
     one = tilt(a, workers=1)
     many = tilt(a, workers=3)
     reused = tilt(a[:7], workers=1)  # shapes are checked, then written
@@ -442,7 +346,7 @@ def test_missing_extension_falls_back_to_numpy_and_says_so(
     monkeypatch.setitem(sys.modules, "inclino._kernels_ext", None)  # import fails
     monkeypatch.delenv("INCLINO_KERNELS", raising=False)
     _kernels.reset()
-    a = _sphere(10, np.float64, np.random.default_rng(1))
+    a = sphere(10, np.float64, np.random.default_rng(1))
     with pytest.warns(RuntimeWarning, match="compiled kernels are not built"):
         res = tilt(a)
     assert _kernels.ext() is None
