@@ -37,6 +37,9 @@ every window of a record and do not show in its scatter.
 Angles follow :mod:`inclino.tilt` (docs/conventions.md): pitch in [-90, 90] deg, roll in
 (-180, 180] deg, positive pitch when x_b points up (a_x < 0), positive roll when y_b points
 down (a_y > 0).
+
+May import the foundation, ``inclino.tilt`` and the models (``sensor``, ``noise``,
+``calibration``); never ``fleet``, ``report`` or ``cli`` (docs/architecture.md).
 """
 
 from __future__ import annotations

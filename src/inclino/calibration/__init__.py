@@ -15,6 +15,9 @@ for :func:`inclino.design.propagation.propagate` (predicted tilt accuracy after 
 :func:`turntable_covariance`, :func:`six_position_covariance` and
 :func:`multi_position_covariance` predict the covariance each estimator would report for a
 nominal sensor (sensor selection's calibration plans).
+
+May import the foundation and ``inclino.tilt``; never ``sensor``, ``noise``, ``design`` or a
+layer above (docs/architecture.md).
 """
 
 from __future__ import annotations

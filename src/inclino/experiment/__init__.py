@@ -8,6 +8,9 @@
 - :mod:`.fit`: the sensor's (and the table's) error parameters fitted to a recording, with
   what the protocol can and cannot identify;
 - :mod:`.figures`: Figs 7-9 in the paper's manner.
+
+May import the foundation, ``inclino.tilt``, the models (``sensor``, ``calibration``,
+``noise``, ``inclino.protocol``) and ``inclino.design``; never ``report``, ``fleet`` or ``cli``.
 """
 
 from __future__ import annotations

@@ -8,6 +8,9 @@
 - :mod:`.simulate`: a fleet with known truth; :mod:`.page`: the fleet's HTML page.
 
 dask.distributed is needed by :func:`run_fleet` only (``pip install 'inclino[fleet]'``).
+
+May import every layer below it (``inclino.angles``, the models, the foundation) and
+``inclino.report`` for its page's figures; never ``cli``.
 """
 
 from __future__ import annotations
