@@ -673,51 +673,15 @@ def fit_experiment(
     free = np.array([n not in fixed for n in PARAMETERS])
     p, it = _gauss_newton(prob, free, np.zeros(len(PARAMETERS)), max_iterations)
     chi2_plain = float(np.sum(prob.residual(p) ** 2))
-    # A random table error tau adds tau^2 v_k to the variance of each mean: estimate it so
-    # that chi^2 / dof = 1 and refit with those weights (iterated; random-effects WLS).
-    tau = 0.0
-    base = prob
-    vk = base.table_sensitivity() if fit_table else np.zeros(base.y.size)
-    n_free = int(free.sum())
-    dof0 = base.y.size - n_free
-    if fit_table and dof0 > 0 and np.any(vk > 0):
-        for _ in range(20):
-            raw = base.y - base.predict(p)
-            if observable != "accel":
-                raw = wrap_angle(raw)
-            t2 = _solve_tau2(raw, base.se, vk, dof0)
-            prob = replace(base, se=np.sqrt(base.se**2 + t2 * vk))
-            p, it = _gauss_newton(prob, free, p, max_iterations)
-            converged = abs(math.sqrt(t2) - tau) <= 1e-3 * max(math.sqrt(t2), 1e-12)
-            tau = math.sqrt(t2)
-            if converged:
-                break
-    r = prob.residual(p)
-    jac = prob.jacobian(p)[:, free]
-    jn, norms = _normalised(jac)
-    chi2 = float(r @ r)
-    dof = int(r.size - free.sum())
-    birge = max(1.0, chi2 / dof) if dof > 0 else 1.0
-    cov = np.linalg.pinv(jn.T @ jn) / np.outer(norms, norms) * birge
-    values: dict[str, float] = {}
-    errors: dict[str, float] = {}
-    free_names = [n for n, f in zip(PARAMETERS, free, strict=True) if f]
-    for i, n in enumerate(PARAMETERS):
-        values[n] = float(p[i])
-        if n in free_names:
-            j = free_names.index(n)
-            errors[n] = float(math.sqrt(max(cov[j, j], 0.0)))
-        else:
-            errors[n] = math.nan
+    if fit_table:
+        prob, p, it, tau = _random_table_refit(prob, p, it, free, observable, max_iterations)
+    else:
+        tau = 0.0
+    values, errors, chi2, dof = _estimates(prob, p, free)
     resid = prob.y - prob.predict(p)
     if observable != "accel":
         resid = wrap_angle(resid)
-    # noise: pooled within-position covariance
-    w = (stats.n - 1).astype(np.float64)
-    pooled = np.tensordot(w, stats.accel_cov_g2, axes=1) / w.sum()
-    noise_std = np.sqrt(np.clip(np.diag(pooled), 0, None))
-    noise_se = noise_std / math.sqrt(2.0 * w.sum())
-    # table accuracy: tau with sum r^2 / (1 + tau^2 v / se^2) = dof
+    pooled, noise_std, noise_se = _pooled_noise(stats)
     bias, scale_err, mis, dth, dga = _unpack(p)
     model = LinearAccelError(
         bias_g=bias, scale_error=scale_err, misalignment=mis, covariance_g2=pooled
@@ -741,6 +705,71 @@ def fit_experiment(
         curve_rms_deg=_curve_rms(stats, comparison),
         chi2_without_table=chi2_plain,
     )
+
+
+def _random_table_refit(
+    base: _Problem,
+    p: NDArray[np.float64],
+    it: int,
+    free: NDArray[np.bool_],
+    observable: Observable,
+    max_iterations: int,
+) -> tuple[_Problem, NDArray[np.float64], int, float]:
+    """A random table error tau adds tau^2 v_k to the variance of each mean: tau is chosen
+    so that chi^2 / dof = 1 and the fit redone with those weights, until tau settles
+    (random-effects weighted least squares). Returns the reweighted problem, its solution,
+    the iterations and tau (rad; 0 when the table cannot be seen)."""
+    tau = 0.0
+    prob = base
+    vk = base.table_sensitivity()
+    dof0 = base.y.size - int(free.sum())
+    if dof0 <= 0 or not np.any(vk > 0):
+        return prob, p, it, tau
+    for _ in range(20):
+        raw = base.y - base.predict(p)
+        if observable != "accel":
+            raw = wrap_angle(raw)
+        t2 = _solve_tau2(raw, base.se, vk, dof0)
+        prob = replace(base, se=np.sqrt(base.se**2 + t2 * vk))
+        p, it = _gauss_newton(prob, free, p, max_iterations)
+        converged = abs(math.sqrt(t2) - tau) <= 1e-3 * max(math.sqrt(t2), 1e-12)
+        tau = math.sqrt(t2)
+        if converged:
+            break
+    return prob, p, it, tau
+
+
+def _estimates(
+    prob: _Problem, p: NDArray[np.float64], free: NDArray[np.bool_]
+) -> tuple[dict[str, float], dict[str, float], float, int]:
+    """Each parameter's value and standard error (NaN where fixed), chi^2 and its degrees of
+    freedom; the covariance (J^T J)^-1 is scaled by the Birge ratio max(1, chi^2 / dof)."""
+    r = prob.residual(p)
+    jn, norms = _normalised(prob.jacobian(p)[:, free])
+    chi2 = float(r @ r)
+    dof = int(r.size - free.sum())
+    birge = max(1.0, chi2 / dof) if dof > 0 else 1.0
+    cov = np.linalg.pinv(jn.T @ jn) / np.outer(norms, norms) * birge
+    free_names = [n for n, f in zip(PARAMETERS, free, strict=True) if f]
+    values = {n: float(p[i]) for i, n in enumerate(PARAMETERS)}
+    errors = {
+        n: float(math.sqrt(max(cov[free_names.index(n), free_names.index(n)], 0.0)))
+        if n in free_names
+        else math.nan
+        for n in PARAMETERS
+    }
+    return values, errors, chi2, dof
+
+
+def _pooled_noise(
+    stats: PositionStats,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The within-position covariance pooled over positions (g^2), each axis's noise
+    standard deviation (g) and its standard error sigma / sqrt(2 sum (n_k - 1))."""
+    w = (stats.n - 1).astype(np.float64)
+    pooled = np.tensordot(w, stats.accel_cov_g2, axes=1) / w.sum()
+    noise_std = np.sqrt(np.clip(np.diag(pooled), 0, None))
+    return pooled, noise_std, noise_std / math.sqrt(2.0 * w.sum())
 
 
 def _fitted_comparison(
