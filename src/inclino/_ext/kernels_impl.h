@@ -63,13 +63,14 @@ static inline __attribute__((always_inline)) float KSFX(u2f)(uint32_t u)
 /* The float32 kernels' atan2, all in float32 (8 lanes under AVX2): t = min / max of |y|,
  * |x| in [0, 1]; atan t = t + t s P(s), s = t^2, P of degree 8 with float32 coefficients
  * (minimax of the relative error by Lawson iterations, each coefficient rounded to float32
- * and the rest refitted: 0.044 ulp on [0, 1]); with FMA the quotient's rounding is taken
- * back (atan(t + d) = atan t + d / (1 + t^2), d = fma(-t, max, min) / max). Then base +/-
- * (t + c), base 0, pi/2, pi (pi/2 as two floats), with the first sum's rounding recovered
- * exactly (Fast2Sum), and the sign of y. Error: at most 1.07 ulp with FMA, 1.46 without,
- * measured on 2e7 random float32 pairs against the double atan2 and within 2 ulp of mpmath
- * on the tests' sphere and edges (tests/test_kernels.py). Branch-free: the vectoriser
- * if-converts every select.
+ * and the rest refitted: 0.044 ulp on [0, 1]). The quotient's rounding (up to half an ulp
+ * of t) stays: taking it back costs a second division, about 8% of the float32 tilt, and
+ * the error is within the stated 2 ulp without it. Then base +/- (t + c), base 0, pi/2, pi
+ * (pi/2 as two floats), with the first sum's rounding recovered exactly (Fast2Sum), and the
+ * sign of y. Error: at most 1.51 ulp, measured on 2.1e7 random float32 pairs (exponents
+ * -30 to 30, a third of them with |y| near |x|) against the double atan2, and within 2 ulp
+ * of mpmath on the tests' sphere and edges (tests/test_kernels.py). Branch-free: the
+ * vectoriser if-converts every select.
  * careful (a constant): inf, NaN and signed zeros as atan2's (C99 Annex F). Without it the
  * same arithmetic, valid only where 0 < max(|y|, |x|) < inf and neither is NaN (the tilt
  * loop's first pass, whose runs are proven to hold only such inputs; a run that is not
@@ -98,14 +99,7 @@ static inline __attribute__((always_inline)) float KSFX(atan2f_core)(float y, fl
     p = KSFX_FMAF(p, s, -1.426410079e-01f);
     p = KSFX_FMAF(p, s, 1.999853402e-01f);
     p = KSFX_FMAF(p, s, -3.333329856e-01f);
-    float c = (t * s) * p;           /* atan t - t */
-#ifdef __FMA__
-    /* the quotient's rounding: t + rem / mx is mn / mx to float32^2, and
-     * atan(t + d) = atan t + d / (1 + t^2) */
-    const float rem = KSFX_FMAF(-t, mx, mn);
-    const float d = rem / KSFX_FMAF(mx, s, mx);
-    c += !careful || ((mx > 0.0f) & (mx < INFINITY)) ? d : 0.0f; /* NaN fails both */
-#endif
+    const float c = (t * s) * p;     /* atan t - t */
     /* result = base + sgn (t + c): base 0, pi/2 (swap), pi (x < 0), pi/2 (both); the sign
      * flips and the base selects on the bits (sign of x: x < 0 or -0, or a NaN's) */
     const uint32_t xb = KSFX(f2u)(x);
