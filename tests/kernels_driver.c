@@ -24,31 +24,33 @@
 
 static FILE *in_file;
 
-static void *read_bytes(size_t n)
+static void read_into(void *dst, size_t n)
 {
-    void *p = malloc(n ? n : 1);
-    if (p == NULL || fread(p, 1, n, in_file) != n) {
+    if (fread(dst, 1, n, in_file) != n) {
         fprintf(stderr, "short input (%zu bytes wanted)\n", n);
         exit(2);
     }
+}
+
+static void *read_bytes(size_t n)
+{
+    void *p = malloc(n ? n : 1);
+    if (p == NULL) exit(2);
+    read_into(p, n);
     return p;
 }
 
 static int64_t read_i64(void)
 {
     int64_t v;
-    void *p = read_bytes(sizeof v);
-    memcpy(&v, p, sizeof v);
-    free(p);
+    read_into(&v, sizeof v);
     return v;
 }
 
 static double read_f64(void)
 {
     double v;
-    void *p = read_bytes(sizeof v);
-    memcpy(&v, p, sizeof v);
-    free(p);
+    read_into(&v, sizeof v);
     return v;
 }
 

@@ -25,7 +25,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from tilt_reference import CASES, LIMIT, edge_vectors, exact_angles, inputs, mp, sphere, ulps
+from tilt_reference import CASES, LIMIT, edge_vectors, mp, reference, sphere, ulps
 
 from inclino import GaussianAccelError, TiltFlag, _kernels, propagate, tilt
 from inclino.design.propagation.monte_carlo import monte_carlo_reference
@@ -47,20 +47,12 @@ def isa(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> Iter
     _kernels.reset()
 
 
-_REF_CACHE: dict[tuple, tuple] = {}
-
-
 @pytest.mark.parametrize("dtype, max_ulp", [(np.float64, 4.0), (np.float32, 2.0)])
 @pytest.mark.parametrize("pitch_formula, roll_formula, g", CASES)
-def test_tilt_is_correctly_rounded_within_the_statedulps(
+def test_tilt_is_correctly_rounded_within_the_stated_ulps(
     isa: str, dtype: type, max_ulp: float, pitch_formula: str, roll_formula: str, g: float
 ) -> None:
-    a = inputs(dtype)
-    mu = float(dtype(0.01))
-    key = (np.dtype(dtype).name, pitch_formula, roll_formula, g)
-    if key not in _REF_CACHE:
-        _REF_CACHE[key] = exact_angles(a, pitch_formula, roll_formula, g, mu, dtype)
-    exact_p, exact_r = _REF_CACHE[key]
+    a, mu, exact_p, exact_r = reference(dtype, pitch_formula, roll_formula, g)
     kw = dict(pitch_formula=pitch_formula, roll_formula=roll_formula, gravity_g=g, mu=mu)
     with np.errstate(all="ignore"):
         res = tilt(a, **kw)

@@ -30,9 +30,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tilt_reference import CASES, LIMIT, exact_angles, inputs, ulps
+from tilt_reference import CASES, LIMIT, reference, ulps
 
 from inclino import _kernels
+from inclino.tilt import _near_threshold, gravity_body
 
 ROOT = Path(__file__).resolve().parents[1]
 CC = shutil.which("aarch64-linux-gnu-gcc")
@@ -89,11 +90,11 @@ def _run(driver: Path, kind: str, payload: bytes, tmp_path: Path) -> bytes:
 
 
 def _i64(*v: int) -> bytes:
-    return np.asarray(v, dtype="<i8").tobytes()
+    return np.asarray(v, dtype=np.int64).tobytes()
 
 
 def _f64(*v: float) -> bytes:
-    return np.asarray(v, dtype="<f8").tobytes()
+    return np.asarray(v, dtype=np.float64).tobytes()
 
 
 def _x86(isa: str = "baseline") -> None:
@@ -108,21 +109,15 @@ def test_tilt_on_aarch64_within_the_stated_ulps(
     driver: Path, tmp_path: Path, dtype: type, max_ulp: float,
     pitch_formula: str, roll_formula: str, g: float,
 ) -> None:  # fmt: skip
-    a = np.ascontiguousarray(inputs(dtype))
+    a, mu, exact_p, exact_r = reference(dtype, pitch_formula, roll_formula, g)
     n, item = a.shape[0], np.dtype(dtype).itemsize
-    mu = float(dtype(0.01))
     pf, rf = pitch_formula == "asin", roll_formula == "regularized"
-    from inclino.tilt import _near_threshold
-
     cos_near = _near_threshold(LIMIT, np.dtype(dtype))
     raw = _run(
-        driver, "tilt",
-        _i64(item, pf, rf, n) + _f64(g, mu, cos_near) + a.astype(a.dtype.newbyteorder("<")).tobytes(),
-        tmp_path,
-    )  # fmt: skip
-    le = np.dtype(dtype).newbyteorder("<")
-    pitch = np.frombuffer(raw, le, n, 0).astype(dtype)
-    roll = np.frombuffer(raw, le, n, n * item).astype(dtype)
+        driver, "tilt", _i64(item, pf, rf, n) + _f64(g, mu, cos_near) + a.tobytes(), tmp_path
+    )
+    pitch = np.frombuffer(raw, dtype, n, 0)
+    roll = np.frombuffer(raw, dtype, n, n * item)
     flags = np.frombuffer(raw, np.uint8, n, 2 * n * item)
     # this CPU's kernels on the same call
     p86, r86, f86 = np.empty(n, dtype), np.empty(n, dtype), np.empty(n, np.uint8)
@@ -130,7 +125,6 @@ def test_tilt_on_aarch64_within_the_stated_ulps(
     np.testing.assert_array_equal(flags, f86)
     np.testing.assert_array_equal(np.isnan(pitch), np.isnan(p86))
     np.testing.assert_array_equal(np.isnan(roll), np.isnan(r86))
-    exact_p, exact_r = exact_angles(a, pitch_formula, roll_formula, g, mu, dtype)
     for got, exact in ((pitch, exact_p), (roll, exact_r)):
         ok = ~np.isnan(got)
         u = ulps(got[ok], exact[ok], dtype)
@@ -189,8 +183,6 @@ def test_monte_carlo_on_aarch64_draws_as_on_this_cpu(
     n_points, samples = 40, 4096
     th = rng.uniform(-1.4, 1.4, n_points)
     ga = rng.uniform(-3.1, 3.1, n_points)
-    from inclino.tilt import gravity_body
-
     mean = np.ascontiguousarray(gravity_body(th, ga) + 0.01)
     chol = np.linalg.cholesky(np.array([[1.0, 0.2, 0.0], [0.2, 1.0, 0.1], [0.0, 0.1, 1.0]]) * 1e-6)
     chol = np.ascontiguousarray(chol)

@@ -7,6 +7,7 @@ reference is the formula at the exact input, 80 digits of mpmath, rounded once.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import mpmath
@@ -14,7 +15,17 @@ import numpy as np
 
 from inclino.tilt import NEAR_SINGULAR_PITCH_RAD as LIMIT
 
-__all__ = ["CASES", "LIMIT", "edge_vectors", "exact_angles", "inputs", "mp", "sphere", "ulps"]
+__all__ = [
+    "CASES",
+    "LIMIT",
+    "edge_vectors",
+    "exact_angles",
+    "inputs",
+    "mp",
+    "reference",
+    "sphere",
+    "ulps",
+]
 
 # ----------------------------------------------------------------------------------------
 # inputs: the whole sphere and the flags' edges
@@ -112,3 +123,17 @@ CASES = [
     ("asin", "atan2", 0.98),
     ("atan2", "regularized", 1.0),
 ]
+
+
+@functools.cache
+def reference(
+    dtype: type, pitch_formula: str, roll_formula: str, g: float
+) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """One case of :data:`CASES` in ``dtype``: the inputs, mu, and their correctly rounded
+    pitch and roll (:func:`exact_angles`), computed once per process (read-only arrays)."""
+    a = inputs(dtype)
+    mu = float(dtype(0.01))
+    out = (a, *exact_angles(a, pitch_formula, roll_formula, g, mu, dtype))
+    for x in out:
+        x.flags.writeable = False
+    return out[0], mu, out[1], out[2]

@@ -390,12 +390,7 @@ def _calibrate(
     *,
     gravity_out: float | None,
     sections_path: str | None,
-    init_static_s: float,
-    threshold_factor: float,
-    auto: bool,
-    window_s: float,
-    min_static_s: float,
-    rate_hz: float | None,
+    detection: _StaticDetection,
     parameters: str,
     loss: str,
     temperature_degree: int,
@@ -405,9 +400,6 @@ def _calibrate(
     _check_gravity(gravity_out, rec.unit)
     if method == "turntable":
         return _turntable_whole(file, rec, gravity_out, temperature_degree, say), {}
-    detection = _StaticDetection(
-        init_static_s, window_s, threshold_factor, auto, min_static_s, rate_hz
-    )
     if method == "six-position":
         return _six_position(file, rec, sections_path, detection, gravity_out)
     return _multi_position(file, rec, detection, gravity_out, parameters, loss, say)
@@ -632,12 +624,14 @@ def calibrate_recording(
             method,
             gravity_out=gravity_out,
             sections_path=sections_path,
-            init_static_s=init_static_s,
-            threshold_factor=threshold_factor,
-            auto=auto_threshold,
-            window_s=window_s,
-            min_static_s=min_static_s,
-            rate_hz=rate_hz,
+            detection=_StaticDetection(
+                init_static_s=init_static_s,
+                window_s=window_s,
+                threshold_factor=threshold_factor,
+                auto=auto_threshold,
+                min_static_s=min_static_s,
+                rate_hz=rate_hz,
+            ),
             parameters=str(parameters),
             loss=loss,
             temperature_degree=temperature_degree,

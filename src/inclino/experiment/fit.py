@@ -751,13 +751,9 @@ def _estimates(
     birge = max(1.0, chi2 / dof) if dof > 0 else 1.0
     cov = np.linalg.pinv(jn.T @ jn) / np.outer(norms, norms) * birge
     free_names = [n for n, f in zip(PARAMETERS, free, strict=True) if f]
+    sd = dict(zip(free_names, np.sqrt(np.clip(np.diag(cov), 0.0, None)), strict=True))
     values = {n: float(p[i]) for i, n in enumerate(PARAMETERS)}
-    errors = {
-        n: float(math.sqrt(max(cov[free_names.index(n), free_names.index(n)], 0.0)))
-        if n in free_names
-        else math.nan
-        for n in PARAMETERS
-    }
+    errors = {n: float(sd[n]) if n in sd else math.nan for n in PARAMETERS}
     return values, errors, chi2, dof
 
 
